@@ -15,6 +15,18 @@ Design (notes/event-driven.md):
   a disk far above lands in the same hashed cell as low disks, which only costs
   a rejected pair test).  Pair images are chosen from the column/row offsets, so
   the 3 x 3 neighbourhood is correct for any nx, ny ≥ 1.
+* **Neighbourhood arrays** instead of per-cell linked lists: ``nbc[c, :nbn[c]]``
+  lists every disk of the 3 x 3 cells around cell c, each entry an int32
+  ``(j << 8) | (slot << 4) | shift`` (the periodic image to use is in the entry).
+  A prediction reads one contiguous array and branches once per candidate
+  (one combined test before the sqrt); walking nine short linked lists
+  mispredicted a branch at the end of each list.  Measured on the elastic gas at
+  N = 4000: 238 -> 164 ns per prediction, 1.22e6 -> 1.31e6 collisions/s.  A
+  disk sits in nine arrays and ``epos[j, slot]`` says where: a cell crossing
+  shifts the block (six entries rewritten in place, three O(1) swap-removals,
+  three appends; grids under 3 x 3 cells re-list the disk).  A crossing into a
+  full array returns RC_GROW and the caller widens the arrays.  Limit: N + bed
+  disks < 2**23.
 * **Events**: one per moving disk -- its earliest of: cell crossing (vertical
   cell walls linear in t, horizontal ones quadratic under gravity), floor
   (quadratic), pair with a moving disk (same gravity ⇒ straight relative motion ⇒
@@ -60,7 +72,9 @@ EV_NONE, EV_PAIR, EV_STATIC, EV_FLOOR, EV_XP, EV_XM, EV_YP, EV_YM = 0, 1, 2, 3, 
 # ---- fpar ----
 (P_D, P_L, P_H, P_G, P_EPS0, P_MU, P_BETA0, P_V0, P_Q, P_CW, P_CH, P_VCUT, P_VDET,
  P_ETT, P_ETR, P_ZDT, P_OVTOL) = range(17)
-NFPAR = 17
+P_SHX = 17  # fpar[P_SHX + code & 15]: x shift of a neighbourhood entry (see set_shifts)
+P_SHY = 33  # fpar[P_SHY + code & 15]: its y shift
+NFPAR = 49
 # ---- ipar ----
 I_N, I_M, I_NX, I_NY, I_PERY, I_FLOOR, I_P, I_RESTN, I_ZENON = range(9)
 NIPAR = 9
@@ -77,39 +91,132 @@ F_TIME, F_VIRIAL, F_MAXOVL = 0, 1, 2
 NFSTATS = 4
 # ---- run modes / return codes ----
 MODE_ADVANCE, MODE_SETTLE = 0, 1
-RC_OK, RC_AT_REST, RC_MAX_EVENTS, RC_NO_EVENTS = 0, 1, 2, 3
+RC_OK, RC_AT_REST, RC_MAX_EVENTS, RC_NO_EVENTS, RC_GROW = 0, 1, 2, 3, 4
 
 INF = math.inf
+# neighbourhood arrays: at least this many int32 entries per cell (16 = one cache
+# line), and this much room above the largest count at construction; a crossing
+# that would overflow returns RC_GROW and the caller widens.  Measured: slack 3
+# keeps the elastic gas at 16 entries, 9 doubled them and cost 8 % at N = 16000
+NBH_MIN_CAP = 16
+NBH_SLACK = 3
 
 
 # =============================================================== cells / tree
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _cell_of(ist, i, ny):
-    return ist[i, ICI] * ny + ist[i, IKR] % ny
-
-
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _cell_insert(head, nxt, prv, c, i):
-    h = head[c]
-    nxt[i] = h
-    prv[i] = -1
-    if h >= 0:
-        prv[h] = i
-    head[c] = i
-
-
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _cell_remove(head, nxt, prv, c, i):
-    p = prv[i]
-    n = nxt[i]
-    if p >= 0:
-        nxt[p] = n
+def _nbh_target(ci, kr, slot, nx, ny, per_y):
+    """Cell A whose neighbourhood array lists a disk of cell (ci, kr) through
+    ``slot`` = 3 (dc + 1) + (dr + 1), A = (ci + dc, kr + dr) wrapped, and the
+    shift code ``(ix << 2) | iy``: seen from A the disk is at x + (ix - 1) L,
+    y + (iy - 1) H (the image a disk of A meets across the periodic edge)."""
+    ac = ci + slot // 3 - 1
+    ix = 1
+    if ac < 0:
+        ac += nx
+        ix = 2
+    elif ac >= nx:
+        ac -= nx
+        ix = 0
+    iy = 1
+    if per_y != 0:
+        ar = kr + slot % 3 - 1
+        if ar < 0:
+            ar += ny
+            iy = 2
+        elif ar >= ny:
+            ar -= ny
+            iy = 0
     else:
-        head[c] = n
-    if n >= 0:
-        prv[n] = p
-    nxt[i] = -1
-    prv[i] = -1
+        ar = (kr + slot % 3 - 1) % ny
+    return ac * ny + ar, (ix << 2) | iy
+
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _nbh_insert(nbc, nbn, epos, j, ci, kr, nx, ny, per_y):
+    """List disk j (in cell (ci, kr)) in the 9 neighbourhood arrays around it."""
+    for slot in range(9):
+        c, sc = _nbh_target(ci, kr, slot, nx, ny, per_y)
+        m = nbn[c]
+        nbc[c, m] = (j << 8) | (slot << 4) | sc
+        epos[j, slot] = m
+        nbn[c] = m + 1
+
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _nbh_remove(nbc, nbn, epos, j, ci, kr, nx, ny, per_y):
+    """Undo ``_nbh_insert`` of disk j (cell (ci, kr)): each entry is replaced by
+    the array's last entry, whose position record is updated."""
+    for slot in range(9):
+        c, _sc = _nbh_target(ci, kr, slot, nx, ny, per_y)
+        m = epos[j, slot]
+        last = nbn[c] - 1
+        code = nbc[c, last]
+        nbc[c, m] = code
+        epos[code >> 8, (code >> 4) & 15] = m
+        nbn[c] = last
+
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _slot_step(slot, off):
+    """Slot ``slot + off`` is a slot of the same 3 x 3 block (off = +-3: one
+    column, off = +-1: one row within the column)."""
+    if off == 3 or off == -3:
+        return 0 <= slot + off <= 8
+    return 0 <= slot % 3 + off <= 2
+
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _nbh_move(nbc, nbn, epos, j, ci0, kr0, ci1, kr1, off, nx, ny, per_y):
+    """Move disk j's entries from the block around cell (ci0, kr0) to the block
+    around the adjacent cell (ci1, kr1), for grids of at least 3 x 3 cells:
+    new slot s is old slot s + off (off = 3 / -3 / 1 / -1 for a step of
+    +x / -x / +y / -y).  The six shared cells keep their entry, rewritten with
+    the new slot and shift; three entries are removed and three appended."""
+    for slot in range(9):
+        if not _slot_step(slot, -off):
+            c, _sc = _nbh_target(ci0, kr0, slot, nx, ny, per_y)
+            m = epos[j, slot]
+            last = nbn[c] - 1
+            code = nbc[c, last]
+            nbc[c, m] = code
+            epos[code >> 8, (code >> 4) & 15] = m
+            nbn[c] = last
+    for k in range(9):
+        slot = k if off > 0 else 8 - k  # sources are read before being overwritten
+        c, sc = _nbh_target(ci1, kr1, slot, nx, ny, per_y)
+        if _slot_step(slot, off):
+            m = epos[j, slot + off]
+        else:
+            m = nbn[c]
+            nbn[c] = m + 1
+        nbc[c, m] = (j << 8) | (slot << 4) | sc
+        epos[j, slot] = m
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _nbh_fits(nbn, cap, ci, kr, ci_new, kr_new, nx, ny, per_y):
+    """Whether moving a disk from cell (ci, kr) to (ci_new, kr_new) keeps every
+    neighbourhood array within ``cap`` entries."""
+    roomy = True
+    for slot in range(9):
+        c, _sc = _nbh_target(ci_new, kr_new, slot, nx, ny, per_y)
+        if nbn[c] > cap - 9:
+            roomy = False
+    if roomy:
+        return True
+    for slot in range(9):
+        c, _sc = _nbh_target(ci_new, kr_new, slot, nx, ny, per_y)
+        add = 0
+        for s2 in range(9):
+            c2, _sc2 = _nbh_target(ci_new, kr_new, s2, nx, ny, per_y)
+            if c2 == c:
+                add += 1
+            c2, _sc2 = _nbh_target(ci, kr, s2, nx, ny, per_y)
+            if c2 == c:
+                add -= 1
+        if nbn[c] + add > cap:
+            return False
+    return True
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -364,17 +471,14 @@ def _advance_disk(fs, i, t, g):
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _predict(i, now, fs, ist, et, ei, head, nxt, fpar, ipar, stats):
+def _predict(i, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats):
     """Compute and store disk i's earliest event (disk i must be at time ``now``)."""
     d = fpar[P_D]
-    L = fpar[P_L]
-    H = fpar[P_H]
     g = fpar[P_G]
     cw = fpar[P_CW]
     ch = fpar[P_CH]
     h = 0.5 * g
     d2 = d * d
-    nx = ipar[I_NX]
     ny = ipar[I_NY]
     maxit = 100
     x = fs[i, FX]
@@ -411,49 +515,40 @@ def _predict(i, now, fs, ist, et, ei, head, nxt, fpar, ipar, stats):
         if t < best:
             best = t
             btype = EV_FLOOR
-    # ---- neighbours
-    rr0 = kr % ny  # (no integer division inside the loop: it dominated the cost)
-    for dc in range(-1, 2):
-        cc = ci + dc
-        sx = 0.0
-        if cc < 0:
-            cc += nx
-            sx = -L
-        elif cc >= nx:
-            cc -= nx
-            sx = L
-        for dr in range(-1, 2):
-            rr = rr0 + dr
-            sy = 0.0
-            if rr < 0:
-                rr += ny
-                sy = -H
-            elif rr >= ny:
-                rr -= ny
-                sy = H
-            j = head[cc * ny + rr]
-            while j >= 0:
-                if j != i:
-                    if fs[j, FST] == 0.0:  # MOVING
-                        dtj = now - fs[j, FT]
-                        xj = fs[j, FX] + fs[j, FVX] * dtj + sx
-                        yj = fs[j, FY] + (fs[j, FVY] - h * dtj) * dtj + sy
-                        vyj = fs[j, FVY] - g * dtj
-                        t = _t_pair_lim(x - xj, y - yj, vx - fs[j, FVX], vy - vyj, d2, best)
-                        if t < best:
-                            best = t
-                            btype = EV_PAIR
-                            bpart = j
-                            bcnt = ist[j, ICNT]
-                    else:
-                        t = _t_static(x - (fs[j, FX] + sx), y - (fs[j, FY] + sy), vx, vy, h,
-                                      d, best, maxit)
-                        if t < best:
-                            best = t
-                            btype = EV_STATIC
-                            bpart = j
-                            bcnt = ist[j, ICNT]
-                j = nxt[j]
+    # ---- neighbours: one contiguous array per cell lists the disks of its 3 x 3
+    # cells (itself included: its own entry has b = 0 and never qualifies)
+    c = ci * ny + kr % ny
+    for m in range(nbn[c]):
+        code = nbc[c, m]
+        j = code >> 8
+        sx = fpar[P_SHX + (code & 15)]
+        sy = fpar[P_SHY + (code & 15)]
+        if fs[j, FST] == 0.0:  # MOVING: straight relative motion, a quadratic
+            dtj = now - fs[j, FT]
+            rx = x - (fs[j, FX] + fs[j, FVX] * dtj + sx)
+            ry = y - (fs[j, FY] + (fs[j, FVY] - h * dtj) * dtj + sy)
+            ux = vx - fs[j, FVX]
+            uy = vy - (fs[j, FVY] - g * dtj)
+            b = rx * ux + ry * uy
+            cc = rx * rx + ry * ry - d2
+            disc = b * b - (ux * ux + uy * uy) * cc
+            # approaching, contact possible and not later than ``best`` (t >=
+            # c / (-2 b)); one combined test, so one branch to predict
+            if (b < 0.0) & (disc > 0.0) & (cc < -2.0 * b * best):
+                t = cc / (-b + math.sqrt(disc))
+                if t < 0.0:
+                    t = 0.0  # touching/overlapping and approaching: now
+                if t < best:
+                    best = t
+                    bpart = j
+        else:
+            t = _t_static(x - (fs[j, FX] + sx), y - (fs[j, FY] + sy), vx, vy, h, d, best, maxit)
+            if t < best:
+                best = t
+                bpart = j
+    if bpart >= 0:
+        btype = EV_PAIR if fs[bpart, FST] == 0.0 else EV_STATIC
+        bcnt = ist[bpart, ICNT]
     et[i] = now + best
     ei[i, 0] = btype
     ei[i, 1] = bpart
@@ -461,34 +556,18 @@ def _predict(i, now, fs, ist, et, ei, head, nxt, fpar, ipar, stats):
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def _repredict_neighbours(k, now, fs, ist, et, ei, head, nxt, tree, fpar, ipar, stats):
+def _repredict_neighbours(k, now, fs, ist, et, ei, nbc, nbn, tree, fpar, ipar, stats):
     """Re-predict every moving disk in the 3 x 3 cells around disk k."""
-    nx = ipar[I_NX]
     ny = ipar[I_NY]
     P = ipar[I_P]
     g = fpar[P_G]
-    ci = ist[k, ICI]
-    kr = ist[k, IKR]
-    rr0 = kr % ny
-    for dc in range(-1, 2):
-        cc = ci + dc
-        if cc < 0:
-            cc += nx
-        elif cc >= nx:
-            cc -= nx
-        for dr in range(-1, 2):
-            rr = rr0 + dr
-            if rr < 0:
-                rr += ny
-            elif rr >= ny:
-                rr -= ny
-            j = head[cc * ny + rr]
-            while j >= 0:
-                if j != k and ist[j, IST] == MOVING:
-                    _advance_disk(fs, j, now, g)
-                    _predict(j, now, fs, ist, et, ei, head, nxt, fpar, ipar, stats)
-                    _tree_update(tree, et, P, j)
-                j = nxt[j]
+    c = ist[k, ICI] * ny + ist[k, IKR] % ny
+    for m in range(nbn[c]):
+        j = nbc[c, m] >> 8
+        if j != k and ist[j, IST] == MOVING:
+            _advance_disk(fs, j, now, g)
+            _predict(j, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats)
+            _tree_update(tree, et, P, j)
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -565,14 +644,16 @@ def _detach(i, nx_, ny_, fs, fpar, stats):
 
 # =============================================================== init / checks
 @njit(cache=True, _nrt=False, error_model="numpy")
-def build_cells(fs, ist, head, nxt, prv, fpar, ipar):
-    """Assign cells to all M disks (mobile then bed) and fill the linked lists."""
+def assign_cells(fs, ist, nbn, fpar, ipar):
+    """Assign cells to all M disks (mobile then bed) and count the entries of
+    every neighbourhood array into ``nbn``; returns the largest count."""
     M = ipar[I_M]
     nx = ipar[I_NX]
     ny = ipar[I_NY]
+    per_y = ipar[I_PERY]
     cw = fpar[P_CW]
     ch = fpar[P_CH]
-    head[:] = -1
+    nbn[:] = 0
     for i in range(M):
         ci = int(fs[i, FX] // cw)
         if ci < 0:
@@ -580,22 +661,41 @@ def build_cells(fs, ist, head, nxt, prv, fpar, ipar):
         if ci >= nx:
             ci = nx - 1
         kr = int(fs[i, FY] // ch)
-        if ipar[I_PERY] != 0:
+        if per_y != 0:
             if kr < 0:
                 kr = 0
             if kr >= ny:
                 kr = ny - 1
         ist[i, ICI] = ci
         ist[i, IKR] = kr
-        _cell_insert(head, nxt, prv, _cell_of(ist, i, ny), i)
+        for slot in range(9):
+            c, _sc = _nbh_target(ci, kr, slot, nx, ny, per_y)
+            nbn[c] += 1
+    most = 0
+    for c in range(nbn.size):
+        if nbn[c] > most:
+            most = nbn[c]
+    return most
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def first_overlap(fs, ist, head, nxt, fpar, ipar, tol):
+def build_cells(fs, ist, nbc, nbn, epos, fpar, ipar):
+    """Fill the neighbourhood arrays from the cells of ``assign_cells`` (``nbc``
+    must have at least its returned number of columns)."""
+    M = ipar[I_M]
+    nx = ipar[I_NX]
+    ny = ipar[I_NY]
+    per_y = ipar[I_PERY]
+    nbn[:] = 0
+    for i in range(M):
+        _nbh_insert(nbc, nbn, epos, i, ist[i, ICI], ist[i, IKR], nx, ny, per_y)
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def first_overlap(fs, ist, nbc, nbn, fpar, ipar, tol):
     """First disk pair closer than d (1 - tol): (i, j, distance) with i < j
     minimal (i mobile, j mobile or bed), or (-1, -1, 0)."""
     N = ipar[I_N]
-    nx = ipar[I_NX]
     ny = ipar[I_NY]
     L = fpar[P_L]
     H = fpar[P_H]
@@ -604,48 +704,27 @@ def first_overlap(fs, ist, head, nxt, fpar, ipar, tol):
     for i in range(N):
         bestj = -1
         bestr = 0.0
-        ci = ist[i, ICI]
-        kr = ist[i, IKR]
-        rr0 = kr % ny  # (no integer division inside the loop: it dominated the cost)
-        for dc in range(-1, 2):
-            cc = ci + dc
-            sx = 0.0
-            if cc < 0:
-                cc += nx
-                sx = -L
-            elif cc >= nx:
-                cc -= nx
-                sx = L
-            for dr in range(-1, 2):
-                rr = rr0 + dr
-                sy = 0.0
-                if rr < 0:
-                    rr += ny
-                    sy = -H
-                elif rr >= ny:
-                    rr -= ny
-                    sy = H
-                j = head[cc * ny + rr]
-                while j >= 0:
-                    if j > i:
-                        rx = fs[i, FX] - fs[j, FX] - sx
-                        ry = fs[i, FY] - fs[j, FY] - sy
-                        r = math.sqrt(rx * rx + ry * ry)
-                        if r < lim and (bestj < 0 or j < bestj):
-                            bestj = j
-                            bestr = r
-                    j = nxt[j]
+        c = ist[i, ICI] * ny + ist[i, IKR] % ny
+        for m in range(nbn[c]):
+            code = nbc[c, m]
+            j = code >> 8
+            if j > i:
+                rx = fs[i, FX] - (fs[j, FX] + (((code >> 2) & 3) - 1) * L)
+                ry = fs[i, FY] - (fs[j, FY] + ((code & 3) - 1) * H)
+                r = math.sqrt(rx * rx + ry * ry)
+                if r < lim and (bestj < 0 or j < bestj):
+                    bestj = j
+                    bestr = r
         if bestj >= 0:
             return i, bestj, bestr
     return -1, -1, 0.0
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def min_pair_distance(fs, ist, head, nxt, fpar, ipar, t):
+def min_pair_distance(fs, ist, nbc, nbn, fpar, ipar, t):
     """Smallest centre distance at time t over all pairs with a mobile disk
     (positions extrapolated from the delayed states), and the floor gap."""
     N = ipar[I_N]
-    nx = ipar[I_NX]
     ny = ipar[I_NY]
     L = fpar[P_L]
     H = fpar[P_H]
@@ -658,42 +737,22 @@ def min_pair_distance(fs, ist, head, nxt, fpar, ipar, t):
         yi = fs[i, FY] + (fs[i, FVY] - h * dti) * dti
         if yi < ymin:
             ymin = yi
-        ci = ist[i, ICI]
-        kr = ist[i, IKR]
-        rr0 = kr % ny  # (no integer division inside the loop: it dominated the cost)
-        for dc in range(-1, 2):
-            cc = ci + dc
-            sx = 0.0
-            if cc < 0:
-                cc += nx
-                sx = -L
-            elif cc >= nx:
-                cc -= nx
-                sx = L
-            for dr in range(-1, 2):
-                rr = rr0 + dr
-                sy = 0.0
-                if rr < 0:
-                    rr += ny
-                    sy = -H
-                elif rr >= ny:
-                    rr -= ny
-                    sy = H
-                j = head[cc * ny + rr]
-                while j >= 0:
-                    if j > i:
-                        dtj = t - fs[j, FT] if ist[j, IST] == MOVING else 0.0
-                        xj = fs[j, FX] + fs[j, FVX] * dtj + sx
-                        yj = fs[j, FY] + (fs[j, FVY] - h * dtj) * dtj + sy
-                        r = math.sqrt((xi - xj) ** 2 + (yi - yj) ** 2)
-                        if r < dmin:
-                            dmin = r
-                    j = nxt[j]
+        c = ist[i, ICI] * ny + ist[i, IKR] % ny
+        for m in range(nbn[c]):
+            code = nbc[c, m]
+            j = code >> 8
+            if j > i:
+                dtj = t - fs[j, FT] if ist[j, IST] == MOVING else 0.0
+                xj = fs[j, FX] + fs[j, FVX] * dtj + (((code >> 2) & 3) - 1) * L
+                yj = fs[j, FY] + (fs[j, FVY] - h * dtj) * dtj + ((code & 3) - 1) * H
+                r = math.sqrt((xi - xj) ** 2 + (yi - yj) ** 2)
+                if r < dmin:
+                    dmin = r
     return dmin, ymin
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def init_events(fs, ist, et, ei, head, nxt, tree, fpar, ipar, stats, fstats):
+def init_events(fs, ist, et, ei, nbc, nbn, tree, fpar, ipar, stats, fstats):
     """Predict every moving disk's first event and build the calendar."""
     N = ipar[I_N]
     now = fstats[F_TIME]
@@ -701,7 +760,7 @@ def init_events(fs, ist, et, ei, head, nxt, tree, fpar, ipar, stats, fstats):
     for i in range(N):
         if ist[i, IST] == MOVING:
             fs[i, FT] = now
-            _predict(i, now, fs, ist, et, ei, head, nxt, fpar, ipar, stats)
+            _predict(i, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats)
             nmov += 1
         else:
             et[i] = INF
@@ -712,11 +771,14 @@ def init_events(fs, ist, et, ei, head, nxt, tree, fpar, ipar, stats, fstats):
 
 # =============================================================== event loop
 @njit(cache=True, _nrt=False, error_model="numpy")
-def run(fs, ist, et, ei, head, nxt, prv, tree, fpar, ipar, stats, fstats, t_end,
+def run(fs, ist, et, ei, nbc, nbn, epos, tree, fpar, ipar, stats, fstats, t_end,
         max_events, mode):
     """Process events until ``t_end`` (MODE_ADVANCE) or until every disk is at
     rest (MODE_SETTLE), at most ``max_events`` popped events.  On return every
-    moving disk's state is synchronised to the final time.  Returns a RC_* code.
+    moving disk's state is synchronised to the final time.  Returns a RC_* code;
+    RC_GROW means a cell crossing needs wider neighbourhood arrays ``nbc``: the
+    caller widens them and calls again (the crossing is then still pending, and
+    the states are left unsynchronised so the run continues bit for bit).
 
     Each iteration executes one event and then re-predicts at most two disks
     (``pa``, ``pb``) at a single call site (``_predict`` is inlined), plus the
@@ -740,8 +802,15 @@ def run(fs, ist, et, ei, head, nxt, prv, tree, fpar, ipar, stats, fstats, t_end,
     vcut = fpar[P_VCUT]
     ovl_lim = d * (1.0 - fpar[P_OVTOL])
     now = fstats[F_TIME]
+    cap = nbc.shape[1]
+    # fewer than 3 columns or rows: a block holds a cell more than once, so a
+    # crossing re-lists the disk from scratch instead of shifting its block
+    small_grid = nx < 3 or ny < 3
+    off = 0
     npop = 0
     code = RC_OK
+    ci1 = 0
+    kr1 = 0
     while True:
         if mode == MODE_SETTLE and stats[S_NMOVING] == 0:
             code = RC_AT_REST
@@ -756,13 +825,38 @@ def run(fs, ist, et, ei, head, nxt, prv, tree, fpar, ipar, stats, fstats, t_end,
             break
         if mode == MODE_ADVANCE and t > t_end:
             break
+        typ = ei[i, 0]
+        if typ >= EV_XP:
+            # a cell crossing: the new cell, and room for it in the arrays
+            ci1 = ist[i, ICI]
+            kr1 = ist[i, IKR]
+            if typ == EV_XP:
+                ci1 = ci1 + 1 if ci1 + 1 < nx else 0
+            elif typ == EV_XM:
+                ci1 = ci1 - 1 if ci1 > 0 else nx - 1
+            elif typ == EV_YP:
+                kr1 = kr1 + 1 if (per_y == 0 or kr1 + 1 < ny) else 0
+            else:
+                kr1 = kr1 - 1 if (per_y == 0 or kr1 > 0) else ny - 1
+            if small_grid:
+                room = _nbh_fits(nbn, cap, ist[i, ICI], ist[i, IKR], ci1, kr1, nx, ny, per_y)
+            else:
+                off = 3 if typ == EV_XP else (-3 if typ == EV_XM else (1 if typ == EV_YP else -1))
+                room = True
+                for slot in range(9):
+                    if not _slot_step(slot, off):
+                        c, _sc = _nbh_target(ci1, kr1, slot, nx, ny, per_y)
+                        if nbn[c] >= cap:
+                            room = False
+            if not room:
+                code = RC_GROW
+                break
         npop += 1
         stats[S_POPPED] += 1
         if t < now:
             t = now
             stats[S_CLAMP] += 1
         now = t
-        typ = ei[i, 0]
         _advance_disk(fs, i, now, g)
         pa = i  # disks to re-predict at the end of the iteration (-1: none)
         pb = -1
@@ -883,44 +977,39 @@ def run(fs, ist, et, ei, head, nxt, prv, tree, fpar, ipar, stats, fstats, t_end,
                     fa = i
                     pa = -1
         else:
-            # cell crossing
-            c_old = _cell_of(ist, i, ny)
-            if typ == EV_XP:
-                ist[i, ICI] += 1
-                if ist[i, ICI] >= nx:
-                    ist[i, ICI] = 0
-                    fs[i, FX] -= L
-            elif typ == EV_XM:
-                ist[i, ICI] -= 1
-                if ist[i, ICI] < 0:
-                    ist[i, ICI] = nx - 1
-                    fs[i, FX] += L
-            elif typ == EV_YP:
-                ist[i, IKR] += 1
-                if per_y != 0 and ist[i, IKR] >= ny:
-                    ist[i, IKR] = 0
-                    fs[i, FY] -= H
-            elif typ == EV_YM:
-                ist[i, IKR] -= 1
-                if per_y != 0 and ist[i, IKR] < 0:
-                    ist[i, IKR] = ny - 1
-                    fs[i, FY] += H
-            c_new = _cell_of(ist, i, ny)
-            if c_new != c_old:
-                _cell_remove(head, nxt, prv, c_old, i)
-                _cell_insert(head, nxt, prv, c_new, i)
+            # cell crossing (the new cell (ci1, kr1) was found above)
+            ci0 = ist[i, ICI]
+            kr0 = ist[i, IKR]
+            if typ == EV_XP and ci0 == nx - 1:
+                fs[i, FX] -= L
+            elif typ == EV_XM and ci0 == 0:
+                fs[i, FX] += L
+            elif typ == EV_YP and per_y != 0 and kr0 == ny - 1:
+                fs[i, FY] -= H
+            elif typ == EV_YM and per_y != 0 and kr0 == 0:
+                fs[i, FY] += H
+            if small_grid:
+                _nbh_remove(nbc, nbn, epos, i, ci0, kr0, nx, ny, per_y)
+                _nbh_insert(nbc, nbn, epos, i, ci1, kr1, nx, ny, per_y)
+            else:
+                _nbh_move(nbc, nbn, epos, i, ci0, kr0, ci1, kr1, off, nx, ny, per_y)
+            ist[i, ICI] = ci1
+            ist[i, IKR] = kr1
             stats[S_EVENTS] += 1
             stats[S_CELL] += 1
         # ---- single prediction site (inlined)
         for kk in range(2):
             k = pa if kk == 0 else pb
             if k >= 0:
-                _predict(k, now, fs, ist, et, ei, head, nxt, fpar, ipar, stats)
+                _predict(k, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats)
                 _tree_update(tree, et, P, k)
         if fa >= 0:
-            _repredict_neighbours(fa, now, fs, ist, et, ei, head, nxt, tree, fpar, ipar, stats)
+            _repredict_neighbours(fa, now, fs, ist, et, ei, nbc, nbn, tree, fpar, ipar, stats)
         if fb >= 0:
-            _repredict_neighbours(fb, now, fs, ist, et, ei, head, nxt, tree, fpar, ipar, stats)
+            _repredict_neighbours(fb, now, fs, ist, et, ei, nbc, nbn, tree, fpar, ipar, stats)
+    if code == RC_GROW:
+        fstats[F_TIME] = now  # no synchronisation: the caller resumes at once
+        return code
     if mode == MODE_ADVANCE and code != RC_MAX_EVENTS:
         now = t_end
     for i in range(N):
@@ -941,13 +1030,33 @@ def _aligned_zeros(shape, dtype, align=64):
 
 
 def empty_arrays(M: int, N: int, P: int, ncells: int):
-    """Allocate the kernel arrays (float state, int state, events, cells, tree)."""
+    """Allocate the kernel arrays (float state, int state, events, neighbourhood
+    arrays with 0 columns (see ``widen_nbh``), their counts, entry positions,
+    tree)."""
     fs = _aligned_zeros((M, NF), np.float64)
     ist = _aligned_zeros((M, NI), np.int64)
     et = np.full(N + 1, np.inf)
     ei = np.zeros((N + 1, 3), dtype=np.int64)
-    head = np.full(ncells, -1, dtype=np.int64)
-    nxt = np.full(M, -1, dtype=np.int64)
-    prv = np.full(M, -1, dtype=np.int64)
+    nbc = np.zeros((ncells, 0), dtype=np.int32)
+    nbn = np.zeros(ncells, dtype=np.int64)
+    epos = np.zeros((M, 9), dtype=np.int32)
     tree = np.zeros(2 * P, dtype=np.int64)
-    return fs, ist, et, ei, head, nxt, prv, tree
+    return fs, ist, et, ei, nbc, nbn, epos, tree
+
+
+def set_shifts(fpar: np.ndarray) -> None:
+    """Fill the shift tables of fpar from its period L and height H: a
+    neighbourhood entry with shift code (ix << 2) | iy is seen at
+    x + (ix - 1) L, y + (iy - 1) H."""
+    for code in range(16):
+        fpar[P_SHX + code] = ((code >> 2) - 1) * fpar[P_L]
+        fpar[P_SHY + code] = ((code & 3) - 1) * fpar[P_H]
+
+
+def widen_nbh(nbc: np.ndarray, need: int) -> np.ndarray:
+    """Neighbourhood arrays with room for ``need`` entries per cell plus slack
+    (a multiple of 16 int32 = whole cache lines), the entries of ``nbc`` kept."""
+    cap = max(NBH_MIN_CAP, 16 * math.ceil((need + NBH_SLACK) / 16))
+    out = _aligned_zeros((nbc.shape[0], cap), np.int32)
+    out[:, : nbc.shape[1]] = nbc
+    return out

@@ -248,6 +248,13 @@ def _as_float(name, value, *, positive=False, nonneg=False):
     return out
 
 
+def _as_budget(max_events):
+    if isinstance(max_events, bool) or not isinstance(max_events, (int, np.integer)) or (
+            max_events < 0):
+        raise ValueError(f"max_events={max_events!r} must be a non-negative integer or None.")
+    return int(max_events)
+
+
 def _as_array(name, value, shape):
     try:
         arr = np.array(value, dtype=np.float64)
@@ -418,8 +425,10 @@ class System:
         p_tree = 1
         while p_tree < n:
             p_tree *= 2
-        self._arrays = E.empty_arrays(m_all, n, p_tree, nx * ny)
-        fs, ist, et, ei, head, nxt, prv, tree = self._arrays
+        if m_all >= 2**23:
+            raise ValueError(f"N + bed disks = {m_all} is too many: the engine's cell arrays "
+                             f"hold fewer than 2**23 = 8388608 disks.")
+        fs, ist, et, ei, nbc, nbn, epos, tree = E.empty_arrays(m_all, n, p_tree, nx * ny)
         fs[:n, E.FX] = pos[:, 0]
         fs[:n, E.FY] = pos[:, 1]
         fs[:n, E.FVX] = vel[:, 0]
@@ -453,6 +462,7 @@ class System:
         fpar[E.P_ETR] = config.REST_ENERGY_ROT
         fpar[E.P_ZDT] = config.ZENO_GUARD_DT
         fpar[E.P_OVTOL] = config.OVERLAP_COUNT_TOL
+        E.set_shifts(fpar)
         ipar = np.zeros(E.NIPAR, dtype=np.int64)
         ipar[E.I_N] = n
         ipar[E.I_M] = m_all
@@ -468,8 +478,9 @@ class System:
         self._stats = np.zeros(E.NSTATS, dtype=np.int64)
         self._fstats = np.zeros(E.NFSTATS)
 
-        E.build_cells(fs, ist, head, nxt, prv, fpar, ipar)
-        i, j, r = E.first_overlap(fs, ist, head, nxt, fpar, ipar, config.OVERLAP_TOL)
+        nbc = E.widen_nbh(nbc, int(E.assign_cells(fs, ist, nbn, fpar, ipar)))
+        E.build_cells(fs, ist, nbc, nbn, epos, fpar, ipar)
+        i, j, r = E.first_overlap(fs, ist, nbc, nbn, fpar, ipar, config.OVERLAP_TOL)
         if i >= 0:
             if j < n:
                 raise ValueError(f"disks {i} and {j} overlap: centre distance {r!r} < d = {d} "
@@ -485,8 +496,10 @@ class System:
         fs[:n] = fs[:n][perm]
         ist[:n] = ist[:n][perm]
         self._inv = np.argsort(perm, kind="stable")
-        E.build_cells(fs, ist, head, nxt, prv, fpar, ipar)
-        E.init_events(fs, ist, et, ei, head, nxt, tree, fpar, ipar, self._stats, self._fstats)
+        E.assign_cells(fs, ist, nbn, fpar, ipar)
+        E.build_cells(fs, ist, nbc, nbn, epos, fpar, ipar)
+        E.init_events(fs, ist, et, ei, nbc, nbn, tree, fpar, ipar, self._stats, self._fstats)
+        self._arrays = (fs, ist, et, ei, nbc, nbn, epos, tree)
 
         self.d = d
         self.material = material
@@ -575,8 +588,8 @@ class System:
     def min_distance(self) -> tuple[float, float]:
         """(smallest centre distance of a mobile disk to any disk, lowest centre y)
         at :attr:`time`, units L.  A diagnostic for overlap tests."""
-        fs, ist, _, _, head, nxt, _, _ = self._arrays
-        dmin, ymin = E.min_pair_distance(fs, ist, head, nxt, self._fpar, self._ipar, self.time)
+        fs, ist, _, _, nbc, nbn, _, _ = self._arrays
+        dmin, ymin = E.min_pair_distance(fs, ist, nbc, nbn, self._fpar, self._ipar, self.time)
         return float(dmin), float(ymin)
 
     def counters(self) -> dict:
@@ -585,13 +598,20 @@ class System:
 
     # ------------------------------------------------------------------ running
     def _run(self, t_end: float, max_events: int, mode: int) -> RunSummary:
-        fs, ist, et, ei, head, nxt, prv, tree = self._arrays
+        fs, ist, et, ei, nbc, nbn, epos, tree = self._arrays
         before = self._stats.copy()
         coll0 = ist[: self.n_disks, E.INCOLL].copy()
         t0 = self.time
         w0 = _time.perf_counter()
-        code = E.run(fs, ist, et, ei, head, nxt, prv, tree, self._fpar, self._ipar,
-                     self._stats, self._fstats, float(t_end), int(max_events), int(mode))
+        while True:
+            budget = int(max_events) - int(self._stats[E.S_POPPED] - before[E.S_POPPED])
+            code = E.run(fs, ist, et, ei, nbc, nbn, epos, tree, self._fpar, self._ipar,
+                         self._stats, self._fstats, float(t_end), budget, int(mode))
+            if code != E.RC_GROW:
+                break
+            # a crossing into a crowded cell: widen the neighbourhood arrays, go on
+            nbc = E.widen_nbh(nbc, 2 * nbc.shape[1])
+            self._arrays = (fs, ist, et, ei, nbc, nbn, epos, tree)
         wall = _time.perf_counter() - w0
         delta = self._stats - before
         at_rest = self.at_rest
@@ -634,21 +654,27 @@ class System:
             events_per_disk=epd,
         )
 
-    def advance(self, dt: float) -> RunSummary:
+    def advance(self, dt: float, max_events: int | None = None) -> RunSummary:
         """Advance the system by ``dt`` exactly; all states are then at the new time.
 
         Parameters
         ----------
         dt : float
             Time step >= 0, units √(L/g).
+        max_events : int, optional
+            Budget of calendar events (executed + stale) for this step; default
+            none.  When it runs out first, the step stops at the time of the last
+            event (``reason='max_events'``, :attr:`time` < the target); the state
+            is valid there and :meth:`advance` can be called again.
 
         Returns
         -------
         RunSummary
-            What happened during the step (``reason='time'``).
+            What happened during the step (``reason='time'`` or ``'max_events'``).
         """
         dt = _as_float("dt", dt, nonneg=True)
-        return self._run(self.time + dt, 2**62, E.MODE_ADVANCE)
+        budget = 2**62 if max_events is None else _as_budget(max_events)
+        return self._run(self.time + dt, budget, E.MODE_ADVANCE)
 
     def settle(self, max_events: int | None = None) -> RunSummary:
         """Run until every disk is at rest (SPEC §4), within an event budget.
@@ -670,10 +696,7 @@ class System:
         """
         if max_events is None:
             max_events = config.SETTLE_EVENTS_PER_DISK * self.n_disks + config.SETTLE_EVENTS_MIN
-        if isinstance(max_events, bool) or not isinstance(max_events, (int, np.integer)) or (
-                max_events < 0):
-            raise ValueError(f"max_events={max_events!r} must be a non-negative integer or None.")
-        return self._run(math.inf, int(max_events), E.MODE_SETTLE)
+        return self._run(math.inf, _as_budget(max_events), E.MODE_SETTLE)
 
     def __repr__(self) -> str:
         return (f"System(N={self.n_disks}, d={self.d}, period={self.period}, height={self.height},"

@@ -323,9 +323,62 @@ def test_narrow_periodic_box(period):
     assert s.kinetic_energy + s.potential_energy == pytest.approx(e0, rel=1e-12)
 
 
+def test_advance_with_an_event_budget_stops_early_and_resumes():
+    pos, vel, d = lattice_gas(8, 0.4, seed=5)
+    kw = dict(velocities=vel, height=1.0, gravity=0.0, floor=False)
+    s = System(pos, d, ELASTIC_SMOOTH, **kw)
+    e0 = s.kinetic_energy
+    r = s.advance(10.0, max_events=500)
+    assert r.reason == "max_events" and 0 < s.time < 10.0
+    assert r.events + r.stale_events == 500
+    assert_no_overlap(s)
+    r = s.advance(10.0 - s.time)  # no budget: reaches the target exactly
+    assert r.reason == "time" and s.time == 10.0
+    assert s.kinetic_energy == pytest.approx(e0, rel=1e-12)
+    with pytest.raises(ValueError, match="max_events=-1 must be a non-negative integer"):
+        s.advance(1.0, max_events=-1)
+
+
+def test_small_periodic_box_in_x_and_y():
+    """1-2 cell columns and 2 cell rows, periodic both ways, g = 0: every image
+    pair is tested (a disk sits in one neighbourhood array several times)."""
+    period, height = 2.3 * D, 2.4 * D
+    pos = [[0.2 * period, 0.3 * height], [0.7 * period, 0.8 * height]]
+    vel = [[0.31, 0.17], [-0.2, 0.05]]
+    s = System(pos, D, ELASTIC_SMOOTH, velocities=vel, period=period, height=height,
+               gravity=0.0, floor=False)
+    e0, p0 = s.kinetic_energy, s.velocities.sum(axis=0)
+    for _ in range(100):
+        s.advance(0.05)
+        assert_no_overlap(s)
+    assert s.n_collisions > 50 and s.counters()["cell_crossings"] > 50
+    assert s.kinetic_energy == pytest.approx(e0, rel=1e-12)
+    np.testing.assert_allclose(s.velocities.sum(axis=0), p0, atol=1e-13)
+
+
+def test_widening_full_neighbourhood_arrays_mid_run_changes_nothing():
+    """Cell neighbourhood arrays cut to their current fill: the first crossing
+    into a full array makes the kernel return for wider arrays and resume.  The
+    run must be the one an untouched twin does, event for event."""
+    pos, vel, d = lattice_gas(15, 0.6, seed=4)
+    twin = [System(pos, d, ELASTIC_SMOOTH, velocities=vel, height=1.0, gravity=0.0,
+                   floor=False) for _ in range(2)]
+    arrays = list(twin[1]._arrays)
+    cap0 = int(arrays[5].max())  # the fullest array is full
+    arrays[4] = np.ascontiguousarray(arrays[4][:, :cap0])
+    twin[1]._arrays = tuple(arrays)
+    for s in twin:
+        s.advance(1.0)
+    assert twin[1]._arrays[4].shape[1] > cap0  # it was widened
+    np.testing.assert_array_equal(twin[0].positions, twin[1].positions)
+    np.testing.assert_array_equal(twin[0].velocities, twin[1].velocities)
+    assert twin[0].counters() == twin[1].counters()
+    assert twin[0].n_collisions > 1000
+
+
 def test_far_flung_disk_does_not_blow_up_the_grid():
     s = System([[0.5, 0.5], [0.5, 1e6]], D, MATERIAL_A, velocities=[[0, 0], [0.1, -5.0]])
-    assert s._arrays[4].size < 10_000  # cell heads
+    assert s._arrays[5].size < 10_000  # cells
     s.advance(0.1)
     assert s.positions[1, 1] == pytest.approx(1e6 - 0.5 - 0.005, rel=1e-15)
 
