@@ -18,7 +18,7 @@ def test_report_table_and_verdicts(tmp_path):
     assert "**1 failing check(s).**" in text and "just reported" in text
 
 
-def test_report_cli(tmp_path, capsys):
+def test_report_cli(tmp_path, capsys, monkeypatch):
     assert report.main(["--only", "nonsense"]) == 2
     out = tmp_path / "REPORT.md"
     rc = report.main(["--scale", "small", "--only", "bouncing", "--out", str(out),
@@ -31,6 +31,14 @@ def test_report_cli(tmp_path, capsys):
                       "--figures", str(tmp_path), "--cache", str(tmp_path / "c"),
                       "--resume", "--no-progress"])
     assert rc == 0 and "cached result re-used" in capsys.readouterr().out
+    # the cache is keyed on the engine and case source: another source re-runs
+    fp = report.code_fingerprint("bouncing")
+    assert fp == report.code_fingerprint("bouncing") != report.code_fingerprint("eos")
+    monkeypatch.setattr(report, "code_fingerprint", lambda case: "0" * 16)
+    rc = report.main(["--scale", "small", "--only", "bouncing", "--out", str(out),
+                      "--figures", str(tmp_path), "--cache", str(tmp_path / "c"),
+                      "--resume", "--no-progress"])
+    assert rc == 0 and "cached result re-used" not in capsys.readouterr().out
 
 
 def test_case_cli_usage_error_and_run(tmp_path):

@@ -7,7 +7,8 @@ Usage (from the repository root)::
 
 Each case prints its ``case: measured ± err vs expected (deviation)`` lines and
 its result is cached as JSON under ``out/validation/`` (``--resume`` re-uses a
-cached case of the same scale and engine commit instead of re-running it, so an
+cached case of the same scale whose engine source (``granular/*.py``) and case
+module are unchanged, byte for byte, instead of re-running it, so an
 interrupted report resumes case by case).  The report has a summary table, the
 full table of checks (case, measured ± err, expected, deviation, tolerance,
 verdict) and one section per case with its method, references and figure.
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import hashlib
 import importlib
 import json
 import os
@@ -52,6 +54,16 @@ def engine_revision() -> str:
     head = _git("rev-parse", "--short", "HEAD") or "unknown"
     dirty = _git("status", "--porcelain", "--", "granular/")
     return head + (" (granular/ modified)" if dirty else "")
+
+
+def code_fingerprint(case: str) -> str:
+    """Hash of the engine's source (``granular/*.py``) and of the case module: a
+    cached case result is re-used only while both are byte for byte the same,
+    whatever the git state (a commit elsewhere in the repository keeps it)."""
+    h = hashlib.sha256()
+    for f in [*sorted((ROOT / "granular").glob("*.py")), ROOT / "validation" / f"{case}.py"]:
+        h.update(f.name.encode() + b"\0" + f.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def _from_dict(d: dict) -> CaseResult:
@@ -118,7 +130,7 @@ def main(argv=None) -> int:
     parser.add_argument("--scale", choices=("full", "small"), default="full")
     parser.add_argument("--only", default="", help="comma-separated subset of " + ",".join(CASES))
     parser.add_argument("--resume", action="store_true",
-                        help="re-use cached case results (same scale and engine revision)")
+                        help="re-use cached case results (same scale, same engine and case source)")
     parser.add_argument("--strict", action="store_true", help="exit 1 if any check fails")
     parser.add_argument("--out", default=str(ROOT / "validation" / "REPORT.md"))
     parser.add_argument("--figures", default=None, help="figure directory")
@@ -142,7 +154,8 @@ def main(argv=None) -> int:
         cache = Path(args.cache) / f"{name}.{args.scale}.json"
         if args.resume and cache.exists():
             d = json.loads(cache.read_text())
-            if d.get("engine_revision") == rev and all(Path(f).exists() for f in d["figures"]):
+            if d.get("code_fingerprint") == code_fingerprint(name) and all(
+                    Path(f).exists() for f in d["figures"]):
                 print(f"[{name}] cached result re-used ({cache})", flush=True)
                 results.append(_from_dict(d))
                 continue
@@ -152,6 +165,7 @@ def main(argv=None) -> int:
         res.print()
         d = res.as_dict()
         d["engine_revision"] = rev
+        d["code_fingerprint"] = code_fingerprint(name)
         atomic_write_text(cache, json.dumps(d, default=float))
         results.append(res)
     seconds = time.perf_counter() - t0
