@@ -146,7 +146,7 @@ def make_rough_bed(period: float, d: float, seed: int) -> np.ndarray:
     Parameters
     ----------
     period : float
-        Box period L in x, units L; must be >= d.
+        Box period L in x, units L; must be >= 2 d.
     d : float
         Disk diameter (also the bed disks' diameter), units L.
     seed : int
