@@ -220,31 +220,44 @@ def _nbh_fits(nbn, cap, ci, kr, ci_new, kr_new, nx, ny, per_y):
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _tree_update(tree, et, P, i):
+def _tree_update(tree, tk, et, P, i):
     """Leaf i's key et[i] changed: replay the matches on its path to the root.
 
-    Stops early once a node's winner is unchanged and is not i (the ancestors
-    then see the same keys as before)."""
-    k = (P + i) >> 1
+    Each node holds its winner's index (``tree``) and key (``tk``), so a match
+    reads the two children's keys and indices and selects (no branch: all four
+    values are loaded first), instead of looking up ``et[tree[child]]`` -- a
+    chain of dependent loads that made the tree 24 % of the gas run (perf).
+    Ties go to the left child, i.e. the lower disk index.  Stops once a node is
+    unchanged: its ancestors then see the same keys as before."""
+    k = P + i
+    tk[k] = et[i]
+    k >>= 1
     while k >= 1:
-        left = tree[2 * k]
-        right = tree[2 * k + 1]
-        win = left if et[left] <= et[right] else right
-        old = tree[k]
-        if win == old and old != i:
+        left = 2 * k
+        kl = tk[left]
+        kr = tk[left + 1]
+        il = tree[left]
+        ir = tree[left + 1]
+        right = kr < kl
+        key = kr if right else kl
+        idx = ir if right else il
+        if key == tk[k] and idx == tree[k]:
             return
-        tree[k] = win
+        tk[k] = key
+        tree[k] = idx
         k >>= 1
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def _tree_build(tree, et, P, N):
+def _tree_build(tree, tk, et, P, N):
     for k in range(P):
         tree[P + k] = k if k < N else N
+        tk[P + k] = et[k] if k < N else INF
     for k in range(P - 1, 0, -1):
-        left = tree[2 * k]
-        right = tree[2 * k + 1]
-        tree[k] = left if et[left] <= et[right] else right
+        left = 2 * k
+        w = left + 1 if tk[left + 1] < tk[left] else left
+        tree[k] = tree[w]
+        tk[k] = tk[w]
 
 
 # =============================================================== time solvers
@@ -561,7 +574,7 @@ def _predict(i, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats):
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def _repredict_neighbours(k, now, fs, ist, et, ei, nbc, nbn, tree, fpar, ipar, stats):
+def _repredict_neighbours(k, now, fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats):
     """Re-predict every moving disk in the 3 x 3 cells around disk k."""
     ny = ipar[I_NY]
     P = ipar[I_P]
@@ -572,7 +585,7 @@ def _repredict_neighbours(k, now, fs, ist, et, ei, nbc, nbn, tree, fpar, ipar, s
         if j != k and ist[j, IST] == MOVING:
             _advance_disk(fs, j, now, g)
             _predict(j, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats)
-            _tree_update(tree, et, P, j)
+            _tree_update(tree, tk, et, P, j)
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -604,7 +617,7 @@ def _after_collision(i, now, fs, ist, fpar, ipar):
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _freeze(i, fs, ist, et, tree, ipar, stats):
+def _freeze(i, fs, ist, et, tree, tk, ipar, stats):
     ist[i, IST] = FROZEN
     fs[i, FST] = FROZEN
     ist[i, ICNT] += 1
@@ -612,7 +625,7 @@ def _freeze(i, fs, ist, et, tree, ipar, stats):
     fs[i, FVY] = 0.0
     fs[i, FW] = 0.0
     et[i] = INF
-    _tree_update(tree, et, ipar[I_P], i)
+    _tree_update(tree, tk, et, ipar[I_P], i)
     stats[S_NMOVING] -= 1
     stats[S_FREEZE] += 1
 
@@ -757,7 +770,7 @@ def min_pair_distance(fs, ist, nbc, nbn, fpar, ipar, t):
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def init_events(fs, ist, et, ei, nbc, nbn, tree, fpar, ipar, stats, fstats):
+def init_events(fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats, fstats):
     """Predict every moving disk's first event and build the calendar."""
     N = ipar[I_N]
     now = fstats[F_TIME]
@@ -771,12 +784,12 @@ def init_events(fs, ist, et, ei, nbc, nbn, tree, fpar, ipar, stats, fstats):
             et[i] = INF
     et[N] = INF
     stats[S_NMOVING] = nmov
-    _tree_build(tree, et, ipar[I_P], N)
+    _tree_build(tree, tk, et, ipar[I_P], N)
 
 
 # =============================================================== event loop
 @njit(cache=True, _nrt=False, error_model="numpy")
-def run(fs, ist, et, ei, nbc, nbn, epos, tree, fpar, ipar, stats, fstats, t_end,
+def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_end,
         max_events, mode):
     """Process events until ``t_end`` (MODE_ADVANCE) or until every disk is at
     rest (MODE_SETTLE), at most ``max_events`` popped events.  On return every
@@ -911,13 +924,13 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, fpar, ipar, stats, fstats, t_end,
                     ri = _after_collision(i, now, fs, ist, fpar, ipar)
                     rj = _after_collision(j, now, fs, ist, fpar, ipar)
                     if ri != 0:
-                        _freeze(i, fs, ist, et, tree, ipar, stats)
+                        _freeze(i, fs, ist, et, tree, tk, ipar, stats)
                         if ri == 2:
                             stats[S_FORCED] += 1
                         fa = i
                         pa = -1
                     if rj != 0:
-                        _freeze(j, fs, ist, et, tree, ipar, stats)
+                        _freeze(j, fs, ist, et, tree, tk, ipar, stats)
                         if rj == 2:
                             stats[S_FORCED] += 1
                         fb = j
@@ -976,7 +989,7 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, fpar, ipar, stats, fstats, t_end,
                     stats[S_RESTOBS] += 1
                 ri = _after_collision(i, now, fs, ist, fpar, ipar)
                 if ri != 0:
-                    _freeze(i, fs, ist, et, tree, ipar, stats)
+                    _freeze(i, fs, ist, et, tree, tk, ipar, stats)
                     if ri == 2:
                         stats[S_FORCED] += 1
                     fa = i
@@ -1007,11 +1020,11 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, fpar, ipar, stats, fstats, t_end,
             k = pa if kk == 0 else pb
             if k >= 0:
                 _predict(k, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats)
-                _tree_update(tree, et, P, k)
+                _tree_update(tree, tk, et, P, k)
         if fa >= 0:
-            _repredict_neighbours(fa, now, fs, ist, et, ei, nbc, nbn, tree, fpar, ipar, stats)
+            _repredict_neighbours(fa, now, fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats)
         if fb >= 0:
-            _repredict_neighbours(fb, now, fs, ist, et, ei, nbc, nbn, tree, fpar, ipar, stats)
+            _repredict_neighbours(fb, now, fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats)
     if code == RC_GROW:
         fstats[F_TIME] = now  # no synchronisation: the caller resumes at once
         return code
@@ -1037,7 +1050,7 @@ def _aligned_zeros(shape, dtype, align=64):
 def empty_arrays(M: int, N: int, P: int, ncells: int):
     """Allocate the kernel arrays (float state, int state, events, neighbourhood
     arrays with 0 columns (see ``widen_nbh``), their counts, entry positions,
-    tree)."""
+    tournament tree: winner indices and keys)."""
     fs = _aligned_zeros((M, NF), np.float64)
     ist = _aligned_zeros((M, NI), np.int64)
     et = np.full(N + 1, np.inf)
@@ -1046,7 +1059,8 @@ def empty_arrays(M: int, N: int, P: int, ncells: int):
     nbn = np.zeros(ncells, dtype=np.int64)
     epos = np.zeros((M, 9), dtype=np.int32)
     tree = np.zeros(2 * P, dtype=np.int64)
-    return fs, ist, et, ei, nbc, nbn, epos, tree
+    tk = np.full(2 * P, np.inf)
+    return fs, ist, et, ei, nbc, nbn, epos, tree, tk
 
 
 def set_shifts(fpar: np.ndarray) -> None:

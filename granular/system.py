@@ -428,7 +428,7 @@ class System:
         if m_all >= 2**23:
             raise ValueError(f"N + bed disks = {m_all} is too many: the engine's cell arrays "
                              f"hold fewer than 2**23 = 8388608 disks.")
-        fs, ist, et, ei, nbc, nbn, epos, tree = E.empty_arrays(m_all, n, p_tree, nx * ny)
+        fs, ist, et, ei, nbc, nbn, epos, tree, tk = E.empty_arrays(m_all, n, p_tree, nx * ny)
         fs[:n, E.FX] = pos[:, 0]
         fs[:n, E.FY] = pos[:, 1]
         fs[:n, E.FVX] = vel[:, 0]
@@ -498,8 +498,8 @@ class System:
         self._inv = np.argsort(perm, kind="stable")
         E.assign_cells(fs, ist, nbn, fpar, ipar)
         E.build_cells(fs, ist, nbc, nbn, epos, fpar, ipar)
-        E.init_events(fs, ist, et, ei, nbc, nbn, tree, fpar, ipar, self._stats, self._fstats)
-        self._arrays = (fs, ist, et, ei, nbc, nbn, epos, tree)
+        E.init_events(fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, self._stats, self._fstats)
+        self._arrays = (fs, ist, et, ei, nbc, nbn, epos, tree, tk)
 
         self.d = d
         self.material = material
@@ -588,7 +588,7 @@ class System:
     def min_distance(self) -> tuple[float, float]:
         """(smallest centre distance of a mobile disk to any disk, lowest centre y)
         at :attr:`time`, units L.  A diagnostic for overlap tests."""
-        fs, ist, _, _, nbc, nbn, _, _ = self._arrays
+        fs, ist, _, _, nbc, nbn, _, _, _ = self._arrays
         dmin, ymin = E.min_pair_distance(fs, ist, nbc, nbn, self._fpar, self._ipar, self.time)
         return float(dmin), float(ymin)
 
@@ -598,20 +598,20 @@ class System:
 
     # ------------------------------------------------------------------ running
     def _run(self, t_end: float, max_events: int, mode: int) -> RunSummary:
-        fs, ist, et, ei, nbc, nbn, epos, tree = self._arrays
+        fs, ist, et, ei, nbc, nbn, epos, tree, tk = self._arrays
         before = self._stats.copy()
         coll0 = ist[: self.n_disks, E.INCOLL].copy()
         t0 = self.time
         w0 = _time.perf_counter()
         while True:
             budget = int(max_events) - int(self._stats[E.S_POPPED] - before[E.S_POPPED])
-            code = E.run(fs, ist, et, ei, nbc, nbn, epos, tree, self._fpar, self._ipar,
+            code = E.run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, self._fpar, self._ipar,
                          self._stats, self._fstats, float(t_end), budget, int(mode))
             if code != E.RC_GROW:
                 break
             # a crossing into a crowded cell: widen the neighbourhood arrays, go on
             nbc = E.widen_nbh(nbc, 2 * nbc.shape[1])
-            self._arrays = (fs, ist, et, ei, nbc, nbn, epos, tree)
+            self._arrays = (fs, ist, et, ei, nbc, nbn, epos, tree, tk)
         wall = _time.perf_counter() - w0
         delta = self._stats - before
         at_rest = self.at_rest
