@@ -484,16 +484,67 @@ def _advance_disk(fs, i, t, g):
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _scan_neighbours(i, now, x, y, vx, vy, best, fs, nbc, nbn, c, fpar, gravity):
+    """Earliest contact of disk i (state x, y, vx, vy at ``now``) with the disks
+    listed for its cell c, if before ``best``: (time, partner) or (best, -1).
+    ``gravity`` is a compile-time constant at each call site, so the g = 0 copy
+    carries no gravity terms in its candidate loop (measured on the elastic gas:
+    1.51e6 -> 1.54e6 collisions/s)."""
+    d = fpar[P_D]
+    g = fpar[P_G]
+    h = 0.5 * g
+    d2 = d * d
+    bpart = -1
+    # ---- neighbours: one contiguous array per cell lists the disks of its 3 x 3
+    # cells, i itself included (skipping it is cheaper than evaluating it: an
+    # evaluation is a ~45-cycle chain of dependent loads and flops; measured
+    # 158 -> 138 ns per prediction; in small grids its images are skipped too,
+    # which is right: a disk never meets its own image, as L, H >= 2 d)
+    for m in range(nbn[c]):
+        code = nbc[c, m]
+        j = code >> 8
+        if j == i:
+            continue
+        sx = fpar[P_SHX + (code & 15)]
+        sy = fpar[P_SHY + (code & 15)]
+        if fs[j, FST] == 0.0:  # MOVING: straight relative motion, a quadratic
+            dtj = now - fs[j, FT]
+            rx = x - (fs[j, FX] + fs[j, FVX] * dtj + sx)
+            if gravity:
+                ry = y - (fs[j, FY] + (fs[j, FVY] - h * dtj) * dtj + sy)
+                uy = vy - (fs[j, FVY] - g * dtj)
+            else:
+                ry = y - (fs[j, FY] + fs[j, FVY] * dtj + sy)
+                uy = vy - fs[j, FVY]
+            ux = vx - fs[j, FVX]
+            b = rx * ux + ry * uy
+            cc = rx * rx + ry * ry - d2
+            disc = b * b - (ux * ux + uy * uy) * cc
+            # approaching, contact possible and not later than ``best`` (t >=
+            # c / (-2 b)); one combined test, so one branch to predict
+            if (b < 0.0) & (disc > 0.0) & (cc < -2.0 * b * best):
+                t = cc / (-b + math.sqrt(disc))
+                if t < 0.0:
+                    t = 0.0  # touching/overlapping and approaching: now
+                if t < best:
+                    best = t
+                    bpart = j
+        else:
+            t = _t_static(x - (fs[j, FX] + sx), y - (fs[j, FY] + sy), vx, vy, h, d, best, 100)
+            if t < best:
+                best = t
+                bpart = j
+    return best, bpart
+
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _predict(i, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats):
     """Compute and store disk i's earliest event (disk i must be at time ``now``)."""
     d = fpar[P_D]
     g = fpar[P_G]
     cw = fpar[P_CW]
     ch = fpar[P_CH]
-    h = 0.5 * g
-    d2 = d * d
     ny = ipar[I_NY]
-    maxit = 100
     x = fs[i, FX]
     y = fs[i, FY]
     vx = fs[i, FVX]
@@ -528,42 +579,13 @@ def _predict(i, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats):
         if t < best:
             best = t
             btype = EV_FLOOR
-    # ---- neighbours: one contiguous array per cell lists the disks of its 3 x 3
-    # cells, i itself included (skipping it is cheaper than evaluating it: an
-    # evaluation is a ~45-cycle chain of dependent loads and flops; measured
-    # 158 -> 138 ns per prediction; in small grids its images are skipped too,
-    # which is right: a disk never meets its own image, as L, H >= 2 d)
-    c = ci * ny + kr % ny
-    for m in range(nbn[c]):
-        code = nbc[c, m]
-        j = code >> 8
-        if j == i:
-            continue
-        sx = fpar[P_SHX + (code & 15)]
-        sy = fpar[P_SHY + (code & 15)]
-        if fs[j, FST] == 0.0:  # MOVING: straight relative motion, a quadratic
-            dtj = now - fs[j, FT]
-            rx = x - (fs[j, FX] + fs[j, FVX] * dtj + sx)
-            ry = y - (fs[j, FY] + (fs[j, FVY] - h * dtj) * dtj + sy)
-            ux = vx - fs[j, FVX]
-            uy = vy - (fs[j, FVY] - g * dtj)
-            b = rx * ux + ry * uy
-            cc = rx * rx + ry * ry - d2
-            disc = b * b - (ux * ux + uy * uy) * cc
-            # approaching, contact possible and not later than ``best`` (t >=
-            # c / (-2 b)); one combined test, so one branch to predict
-            if (b < 0.0) & (disc > 0.0) & (cc < -2.0 * b * best):
-                t = cc / (-b + math.sqrt(disc))
-                if t < 0.0:
-                    t = 0.0  # touching/overlapping and approaching: now
-                if t < best:
-                    best = t
-                    bpart = j
-        else:
-            t = _t_static(x - (fs[j, FX] + sx), y - (fs[j, FY] + sy), vx, vy, h, d, best, maxit)
-            if t < best:
-                best = t
-                bpart = j
+    # ---- neighbours (a separate loop for g = 0, without the gravity terms)
+    if g == 0.0:
+        best, bpart = _scan_neighbours(i, now, x, y, vx, vy, best, fs, nbc, nbn,
+                                       ist[i, ICI] * ny + kr % ny, fpar, False)
+    else:
+        best, bpart = _scan_neighbours(i, now, x, y, vx, vy, best, fs, nbc, nbn,
+                                       ist[i, ICI] * ny + kr % ny, fpar, True)
     if bpart >= 0:
         btype = EV_PAIR if fs[bpart, FST] == 0.0 else EV_STATIC
         bcnt = ist[bpart, ICNT]
