@@ -35,9 +35,9 @@ Design (notes/event-driven.md):
   at the roots of f'' and f' into monotone pieces, so grazing contacts are never
   missed).  Pair events carry the partner's counter for lazy invalidation; a
   disk's counter changes only when its trajectory changes (collision, freeze).
-* **Calendar**: complete binary tournament tree over the N mobile disks (leaf i
-  = disk i, internal node = index of the earlier child, ties to the lower index
-  so runs are deterministic).  O(log N) per update.
+* **Calendar**: complete 4-ary tournament tree over the N mobile disks (leaf i
+  = disk i, each node = index and time of its subtree's earliest event, ties to
+  the lower index so runs are deterministic).  O(log N) per update.
 * **Round-off** (Bannerman et al. 2014): an overlapping/touching pair that is
   approaching collides at once, a receding one gets no event, event times are
   never before "now".  A predicted collision of two moving disks found receding
@@ -220,42 +220,57 @@ def _nbh_fits(nbn, cap, ci, kr, ci_new, kr_new, nx, ny, per_y):
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _tree_update(tree, tk, et, P, i):
+def _tree_update(tree, tk, et, B, i):
     """Leaf i's key et[i] changed: replay the matches on its path to the root.
 
-    Each node holds its winner's index (``tree``) and key (``tk``), so a match
-    reads the two children's keys and indices and selects (no branch: all four
-    values are loaded first), instead of looking up ``et[tree[child]]`` -- a
-    chain of dependent loads that made the tree 24 % of the gas run (perf).
-    Ties go to the left child, i.e. the lower disk index.  Stops once a node is
-    unchanged: its ancestors then see the same keys as before."""
-    k = P + i
+    A 4-ary tournament tree: node k's children are 4k+1 .. 4k+4, the leaves
+    start at B (leaf of disk i: B + i), the root is node 0.  Each node holds
+    its winner's index (``tree``) and key (``tk``); a match loads the four
+    children and selects, with no branch (with a binary tree looking up
+    ``et[tree[child]]`` the calendar was 24 % of the gas run, measured with
+    perf; four-way halves the levels).  Ties go to the leftmost child, i.e. the
+    lower disk index.  Stops once a node is unchanged: its ancestors then see
+    the same keys as before."""
+    k = B + i
     tk[k] = et[i]
-    k >>= 1
-    while k >= 1:
-        left = 2 * k
-        kl = tk[left]
-        kr = tk[left + 1]
-        il = tree[left]
-        ir = tree[left + 1]
-        right = kr < kl
-        key = kr if right else kl
-        idx = ir if right else il
+    while k > 0:
+        k = (k - 1) >> 2
+        f = 4 * k + 1
+        k0 = tk[f]
+        k1 = tk[f + 1]
+        k2 = tk[f + 2]
+        k3 = tk[f + 3]
+        i0 = tree[f]
+        i1 = tree[f + 1]
+        i2 = tree[f + 2]
+        i3 = tree[f + 3]
+        a = k1 < k0
+        ka = k1 if a else k0
+        ia = i1 if a else i0
+        b = k3 < k2
+        kb = k3 if b else k2
+        ib = i3 if b else i2
+        c = kb < ka
+        key = kb if c else ka
+        idx = ib if c else ia
         if key == tk[k] and idx == tree[k]:
             return
         tk[k] = key
         tree[k] = idx
-        k >>= 1
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def _tree_build(tree, tk, et, P, N):
-    for k in range(P):
-        tree[P + k] = k if k < N else N
-        tk[P + k] = et[k] if k < N else INF
-    for k in range(P - 1, 0, -1):
-        left = 2 * k
-        w = left + 1 if tk[left + 1] < tk[left] else left
+def _tree_build(tree, tk, et, B, N):
+    P4 = 3 * B + 1
+    for k in range(P4):
+        tree[B + k] = k if k < N else N
+        tk[B + k] = et[k] if k < N else INF
+    for k in range(B - 1, -1, -1):
+        f = 4 * k + 1
+        w = f
+        for c in range(f + 1, f + 4):
+            if tk[c] < tk[w]:
+                w = c
         tree[k] = tree[w]
         tk[k] = tk[w]
 
@@ -858,7 +873,7 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
         if npop >= max_events:
             code = RC_MAX_EVENTS
             break
-        i = tree[1]
+        i = tree[0]
         t = et[i]
         if not t < INF:
             code = RC_NO_EVENTS
@@ -1080,8 +1095,8 @@ def empty_arrays(M: int, N: int, P: int, ncells: int):
     nbc = np.zeros((ncells, 0), dtype=np.int32)
     nbn = np.zeros(ncells, dtype=np.int64)
     epos = np.zeros((M, 9), dtype=np.int32)
-    tree = np.zeros(2 * P, dtype=np.int64)
-    tk = np.full(2 * P, np.inf)
+    tree = np.zeros(P + (P - 1) // 3, dtype=np.int64)  # 4-ary: leaves + internal nodes
+    tk = np.full(P + (P - 1) // 3, np.inf)
     return fs, ist, et, ei, nbc, nbn, epos, tree, tk
 
 

@@ -422,9 +422,9 @@ class System:
             # rows per column so far-flung input cannot blow up the memory
             ny = max(3, min(rows, math.ceil(4 * n / nx) + config.GRID_EXTRA_ROWS))
         m_all = n + nb
-        p_tree = 1
+        p_tree = 1  # leaves of the 4-ary calendar tree
         while p_tree < n:
-            p_tree *= 2
+            p_tree *= 4
         if m_all >= 2**23:
             raise ValueError(f"N + bed disks = {m_all} is too many: the engine's cell arrays "
                              f"hold fewer than 2**23 = 8388608 disks.")
@@ -470,7 +470,7 @@ class System:
         ipar[E.I_NY] = ny
         ipar[E.I_PERY] = 0 if height is None else 1
         ipar[E.I_FLOOR] = 1 if floor else 0
-        ipar[E.I_P] = p_tree
+        ipar[E.I_P] = (p_tree - 1) // 3  # first leaf
         ipar[E.I_RESTN] = config.REST_COLLISIONS
         ipar[E.I_ZENON] = config.ZENO_GUARD_COLLISIONS
         self._fpar = fpar
