@@ -104,30 +104,29 @@ NBH_SLACK = 3
 
 # =============================================================== cells / tree
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _wrap(a, n):
+    """Periodic index a in [-1, n] -> (a mod n, image code): 2 if a wrapped up
+    from -1 (seen from there the disk is one period further on), 0 if it wrapped
+    down from n, 1 if it did not wrap."""
+    if a < 0:
+        return a + n, 2
+    if a >= n:
+        return a - n, 0
+    return a, 1
+
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _nbh_target(ci, kr, slot, nx, ny, per_y):
     """Cell A whose neighbourhood array lists a disk of cell (ci, kr) through
     ``slot`` = 3 (dc + 1) + (dr + 1), A = (ci + dc, kr + dr) wrapped, and the
     shift code ``(ix << 2) | iy``: seen from A the disk is at x + (ix - 1) L,
     y + (iy - 1) H (the image a disk of A meets across the periodic edge)."""
-    ac = ci + slot // 3 - 1
-    ix = 1
-    if ac < 0:
-        ac += nx
-        ix = 2
-    elif ac >= nx:
-        ac -= nx
-        ix = 0
-    iy = 1
+    ac, ix = _wrap(ci + slot // 3 - 1, nx)
     if per_y != 0:
-        ar = kr + slot % 3 - 1
-        if ar < 0:
-            ar += ny
-            iy = 2
-        elif ar >= ny:
-            ar -= ny
-            iy = 0
+        ar, iy = _wrap(kr + slot % 3 - 1, ny)
     else:
         ar = (kr + slot % 3 - 1) % ny
+        iy = 1
     return ac * ny + ar, (ix << 2) | iy
 
 
@@ -143,17 +142,22 @@ def _nbh_insert(nbc, nbn, epos, j, ci, kr, nx, ny, per_y):
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _nbh_drop(nbc, nbn, epos, c, m):
+    """Remove entry m of cell c's array: the array's last entry takes its place
+    and that entry's position record is updated."""
+    last = nbn[c] - 1
+    code = nbc[c, last]
+    nbc[c, m] = code
+    epos[code >> 8, (code >> 4) & 15] = m
+    nbn[c] = last
+
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _nbh_remove(nbc, nbn, epos, j, ci, kr, nx, ny, per_y):
-    """Undo ``_nbh_insert`` of disk j (cell (ci, kr)): each entry is replaced by
-    the array's last entry, whose position record is updated."""
+    """Undo ``_nbh_insert`` of disk j (cell (ci, kr))."""
     for slot in range(9):
         c, _sc = _nbh_target(ci, kr, slot, nx, ny, per_y)
-        m = epos[j, slot]
-        last = nbn[c] - 1
-        code = nbc[c, last]
-        nbc[c, m] = code
-        epos[code >> 8, (code >> 4) & 15] = m
-        nbn[c] = last
+        _nbh_drop(nbc, nbn, epos, c, epos[j, slot])
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -175,12 +179,7 @@ def _nbh_move(nbc, nbn, epos, j, ci0, kr0, ci1, kr1, off, nx, ny, per_y):
     for slot in range(9):
         if not _slot_step(slot, -off):
             c, _sc = _nbh_target(ci0, kr0, slot, nx, ny, per_y)
-            m = epos[j, slot]
-            last = nbn[c] - 1
-            code = nbc[c, last]
-            nbc[c, m] = code
-            epos[code >> 8, (code >> 4) & 15] = m
-            nbn[c] = last
+            _nbh_drop(nbc, nbn, epos, c, epos[j, slot])
     for k in range(9):
         slot = k if off > 0 else 8 - k  # sources are read before being overwritten
         c, sc = _nbh_target(ci1, kr1, slot, nx, ny, per_y)
