@@ -18,10 +18,10 @@ Design (notes/event-driven.md):
 * **Neighbourhood arrays** instead of per-cell linked lists: ``nbc[c, :nbn[c]]``
   lists every disk of the 3 x 3 cells around cell c, each entry an int32
   ``(j << 8) | (slot << 4) | shift`` (the periodic image to use is in the entry).
-  A prediction reads one contiguous array and branches once per candidate
-  (one combined test before the sqrt); walking nine short linked lists
-  mispredicted a branch at the end of each list.  Measured on the elastic gas at
-  N = 4000: 238 -> 164 ns per prediction, 1.22e6 -> 1.31e6 collisions/s.  A
+  A prediction reads one contiguous array and makes one combined test per
+  candidate before the sqrt; walking nine short linked lists mispredicted a
+  branch at the end of each list.  Measured on the elastic gas at N = 4000:
+  238 -> 164 ns per prediction, 1.22e6 -> 1.31e6 collisions/s.  A
   disk sits in nine arrays and ``epos[j, slot]`` says where: a cell crossing
   shifts the block (six entries rewritten in place, three O(1) swap-removals,
   three appends; grids under 3 x 3 cells re-list the disk).  A crossing into a
@@ -48,6 +48,12 @@ Design (notes/event-driven.md):
   so it cannot repeat forever.  All such corrections are counted.
 * **Rest rule** (SPEC §4) and the Zeno handling (ours) are documented in
   :mod:`granular.system` and :mod:`granular.config`.
+* **Where the time goes** (perf, cpu-clock samples on ``run``, elastic gas
+  N = 4000 at 1.57e6 collisions/s): the candidate loop of the predictions 41 %
+  (about 20 ns per candidate, 4.9 candidates per prediction, 2.6 predictions per
+  collision: a chain of dependent loads and flops ending in a sqrt and a
+  division), the calendar tree 12 %, the rest spread over event handling with
+  no spot above 3.5 %.
 """
 
 from __future__ import annotations
