@@ -82,7 +82,7 @@ P_SHX = 17  # fpar[P_SHX + code & 15]: x shift of a neighbourhood entry (see set
 P_SHY = 33  # fpar[P_SHY + code & 15]: its y shift
 NFPAR = 49
 # ---- ipar ----
-I_N, I_M, I_NX, I_NY, I_PERY, I_FLOOR, I_P, I_RESTN, I_ZENON = range(9)
+I_N, I_M, I_NX, I_NY, I_PERY, I_FLOOR, I_LEAF0, I_RESTN, I_ZENON = range(9)
 NIPAR = 9
 # ---- stats (int64) ----
 (S_EVENTS, S_PAIR, S_WALL, S_FLOOR, S_BED, S_RESTOBS, S_CELL, S_STALE, S_OVERLAP,
@@ -196,6 +196,18 @@ def _nbh_move(nbc, nbn, epos, j, ci0, kr0, ci1, kr1, off, nx, ny, per_y):
             nbn[c] = m + 1
         nbc[c, m] = (j << 8) | (slot << 4) | sc
         epos[j, slot] = m
+
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _nbh_move_fits(nbn, cap, ci1, kr1, off, nx, ny, per_y):
+    """Whether ``_nbh_move`` into cell (ci1, kr1) with step ``off`` finds room:
+    only its three appended entries add to an array."""
+    for slot in range(9):
+        if not _slot_step(slot, off):
+            c, _sc = _nbh_target(ci1, kr1, slot, nx, ny, per_y)
+            if nbn[c] >= cap:
+                return False
+    return True
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
@@ -494,6 +506,14 @@ def _t_static(rx, ry, vx, vy, h, d, T, maxit):
 
 # =============================================================== state helpers
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _min_image(fs, i, k, L, H, per_y):
+    """r_i - r_k (stored states) for the nearest periodic image of disk k."""
+    sx = L * math.floor((fs[i, FX] - fs[k, FX]) / L + 0.5)
+    sy = H * math.floor((fs[i, FY] - fs[k, FY]) / H + 0.5) if per_y != 0 else 0.0
+    return fs[i, FX] - (fs[k, FX] + sx), fs[i, FY] - (fs[k, FY] + sy)
+
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _advance_disk(fs, i, t, g):
     dt = t - fs[i, FT]
     if dt != 0.0:
@@ -619,7 +639,7 @@ def _predict(i, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats):
 def _repredict_neighbours(k, now, fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats):
     """Re-predict every moving disk in the 3 x 3 cells around disk k."""
     ny = ipar[I_NY]
-    P = ipar[I_P]
+    leaf0 = ipar[I_LEAF0]
     g = fpar[P_G]
     c = ist[k, ICI] * ny + ist[k, IKR] % ny
     for m in range(nbn[c]):
@@ -627,7 +647,7 @@ def _repredict_neighbours(k, now, fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipa
         if j != k and ist[j, IST] == MOVING:
             _advance_disk(fs, j, now, g)
             _predict(j, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats)
-            _tree_update(tree, tk, et, P, j)
+            _tree_update(tree, tk, et, leaf0, j)
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -659,7 +679,11 @@ def _after_collision(i, now, fs, ist, fpar, ipar):
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _freeze(i, fs, ist, et, tree, tk, ipar, stats):
+def _freeze(i, why, fs, ist, et, tree, tk, ipar, stats):
+    """Freeze disk i; ``why`` is ``_after_collision``'s code (2: forced by the
+    Zeno guard, counted)."""
+    if why == 2:
+        stats[S_FORCED] += 1
     ist[i, IST] = FROZEN
     fs[i, FST] = FROZEN
     ist[i, ICNT] += 1
@@ -667,7 +691,7 @@ def _freeze(i, fs, ist, et, tree, tk, ipar, stats):
     fs[i, FVY] = 0.0
     fs[i, FW] = 0.0
     et[i] = INF
-    _tree_update(tree, tk, et, ipar[I_P], i)
+    _tree_update(tree, tk, et, ipar[I_LEAF0], i)
     stats[S_NMOVING] -= 1
     stats[S_FREEZE] += 1
 
@@ -826,7 +850,7 @@ def init_events(fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats, fstats):
             et[i] = INF
     et[N] = INF
     stats[S_NMOVING] = nmov
-    _tree_build(tree, tk, et, ipar[I_P], N)
+    _tree_build(tree, tk, et, ipar[I_LEAF0], N)
 
 
 # =============================================================== event loop
@@ -845,7 +869,7 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
     neighbourhoods of disks that were just frozen (``fa``, ``fb``).
     """
     N = ipar[I_N]
-    P = ipar[I_P]
+    leaf0 = ipar[I_LEAF0]
     nx = ipar[I_NX]
     ny = ipar[I_NY]
     per_y = ipar[I_PERY]
@@ -866,7 +890,6 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
     # fewer than 3 columns or rows: a block holds a cell more than once, so a
     # crossing re-lists the disk from scratch instead of shifting its block
     small_grid = nx < 3 or ny < 3
-    off = 0
     npop = 0
     code = RC_OK
     ci1 = 0
@@ -898,16 +921,11 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
                 kr1 = kr1 + 1 if (per_y == 0 or kr1 + 1 < ny) else 0
             else:
                 kr1 = kr1 - 1 if (per_y == 0 or kr1 > 0) else ny - 1
+            off = 3 if typ == EV_XP else (-3 if typ == EV_XM else (1 if typ == EV_YP else -1))
             if small_grid:
                 room = _nbh_fits(nbn, cap, ist[i, ICI], ist[i, IKR], ci1, kr1, nx, ny, per_y)
             else:
-                off = 3 if typ == EV_XP else (-3 if typ == EV_XM else (1 if typ == EV_YP else -1))
-                room = True
-                for slot in range(9):
-                    if not _slot_step(slot, off):
-                        c, _sc = _nbh_target(ci1, kr1, slot, nx, ny, per_y)
-                        if nbn[c] >= cap:
-                            room = False
+                room = _nbh_move_fits(nbn, cap, ci1, kr1, off, nx, ny, per_y)
             if not room:
                 code = RC_GROW
                 break
@@ -930,10 +948,7 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
                 _advance_disk(fs, j, now, g)
                 # same arithmetic as _predict/_t_pair, so "receding" here means
                 # the re-prediction also finds no contact (no skip-predict loop)
-                sx = L * math.floor((fs[i, FX] - fs[j, FX]) / L + 0.5)
-                rx = fs[i, FX] - (fs[j, FX] + sx)
-                sy = H * math.floor((fs[i, FY] - fs[j, FY]) / H + 0.5) if per_y != 0 else 0.0
-                ry = fs[i, FY] - (fs[j, FY] + sy)
+                rx, ry = _min_image(fs, i, j, L, H, per_y)
                 ux = fs[i, FVX] - fs[j, FVX]
                 uy = fs[i, FVY] - fs[j, FVY]
                 r = math.sqrt(rx * rx + ry * ry)
@@ -966,15 +981,11 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
                     ri = _after_collision(i, now, fs, ist, fpar, ipar)
                     rj = _after_collision(j, now, fs, ist, fpar, ipar)
                     if ri != 0:
-                        _freeze(i, fs, ist, et, tree, tk, ipar, stats)
-                        if ri == 2:
-                            stats[S_FORCED] += 1
+                        _freeze(i, ri, fs, ist, et, tree, tk, ipar, stats)
                         fa = i
                         pa = -1
                     if rj != 0:
-                        _freeze(j, fs, ist, et, tree, tk, ipar, stats)
-                        if rj == 2:
-                            stats[S_FORCED] += 1
+                        _freeze(j, rj, fs, ist, et, tree, tk, ipar, stats)
                         fb = j
                         pb = -1
         elif typ == EV_STATIC or typ == EV_FLOOR:
@@ -984,10 +995,7 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
                 if ist[k, ICNT] != ei[i, 2] or ist[k, IST] == MOVING:
                     stats[S_STALE] += 1
                     valid = False
-                sx = L * math.floor((fs[i, FX] - fs[k, FX]) / L + 0.5)
-                rx = fs[i, FX] - (fs[k, FX] + sx)
-                sy = H * math.floor((fs[i, FY] - fs[k, FY]) / H + 0.5) if per_y != 0 else 0.0
-                ry = fs[i, FY] - (fs[k, FY] + sy)
+                rx, ry = _min_image(fs, i, k, L, H, per_y)
                 r = math.sqrt(rx * rx + ry * ry)
                 nxv = rx / r
                 nyv = ry / r
@@ -1031,9 +1039,7 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
                     stats[S_RESTOBS] += 1
                 ri = _after_collision(i, now, fs, ist, fpar, ipar)
                 if ri != 0:
-                    _freeze(i, fs, ist, et, tree, tk, ipar, stats)
-                    if ri == 2:
-                        stats[S_FORCED] += 1
+                    _freeze(i, ri, fs, ist, et, tree, tk, ipar, stats)
                     fa = i
                     pa = -1
         else:
@@ -1062,7 +1068,7 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
             k = pa if kk == 0 else pb
             if k >= 0:
                 _predict(k, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats)
-                _tree_update(tree, tk, et, P, k)
+                _tree_update(tree, tk, et, leaf0, k)
         if fa >= 0:
             _repredict_neighbours(fa, now, fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats)
         if fb >= 0:
@@ -1090,9 +1096,10 @@ def _aligned_zeros(shape, dtype, align=64):
 
 
 def empty_arrays(M: int, N: int, P: int, ncells: int):
-    """Allocate the kernel arrays (float state, int state, events, neighbourhood
+    """Allocate the kernel arrays for M disks (N mobile), P calendar leaves (a
+    power of 4) and ncells cells: float state, int state, events, neighbourhood
     arrays with 0 columns (see ``widen_nbh``), their counts, entry positions,
-    tournament tree: winner indices and keys)."""
+    tournament tree (winner indices and keys)."""
     fs = _aligned_zeros((M, NF), np.float64)
     ist = _aligned_zeros((M, NI), np.int64)
     et = np.full(N + 1, np.inf)

@@ -470,7 +470,7 @@ class System:
         ipar[E.I_NY] = ny
         ipar[E.I_PERY] = 0 if height is None else 1
         ipar[E.I_FLOOR] = 1 if floor else 0
-        ipar[E.I_P] = (p_tree - 1) // 3  # first leaf
+        ipar[E.I_LEAF0] = (p_tree - 1) // 3  # first leaf
         ipar[E.I_RESTN] = config.REST_COLLISIONS
         ipar[E.I_ZENON] = config.ZENO_GUARD_COLLISIONS
         self._fpar = fpar
