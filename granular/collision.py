@@ -52,6 +52,21 @@ def _beta(gn_abs, gt_abs, eps, mu, beta0, q):
     return b if b < beta0 else beta0
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _contact_rule(gx, gy, nx, ny, tx, ty, eps0, mu, beta0, v0, q, vcut):
+    """The part of the rule shared by pair and wall contacts: from the contact
+    velocity g, its components (g_n, g_t), ε (1 below ``vcut``), β and η."""
+    gn = gx * nx + gy * ny
+    gt = gx * tx + gy * ty
+    gna = abs(gn)
+    if gna < vcut:
+        eps = 1.0
+    else:
+        eps = _restitution(gna, eps0, v0)
+    beta = _beta(gna, abs(gt), eps, mu, beta0, q)
+    return gn, gt, eps, beta, q * (1.0 + beta) / (2.0 * (1.0 + q))
+
+
 @njit(cache=True, error_model="numpy")
 def _pair_kernel(v1x, v1y, w1, v2x, v2y, w2, nx, ny, eps0, mu, beta0, v0, q, a, vcut):
     """Pair collision of two equal disks (m = 1).
@@ -64,15 +79,8 @@ def _pair_kernel(v1x, v1y, w1, v2x, v2y, w2, nx, ny, eps0, mu, beta0, v0, q, a, 
     om = w1 + w2
     gx = v1x - v2x - a * om * tx
     gy = v1y - v2y - a * om * ty
-    gn = gx * nx + gy * ny
-    gt = gx * tx + gy * ty
-    gna = abs(gn)
-    if gna < vcut:
-        eps = 1.0
-    else:
-        eps = _restitution(gna, eps0, v0)
-    beta = _beta(gna, abs(gt), eps, mu, beta0, q)
-    eta = q * (1.0 + beta) / (2.0 * (1.0 + q))
+    gn, gt, eps, beta, eta = _contact_rule(gx, gy, nx, ny, tx, ty, eps0, mu, beta0, v0, q,
+                                           vcut)
     cn = -0.5 * (1.0 + eps) * gn
     ct = -eta * gt
     dpx = cn * nx + ct * tx
@@ -91,15 +99,8 @@ def _wall_kernel(vx, vy, w, nx, ny, eps0, mu, beta0, v0, q, a, vcut):
     ty = nx
     gx = vx - a * w * tx
     gy = vy - a * w * ty
-    gn = gx * nx + gy * ny
-    gt = gx * tx + gy * ty
-    gna = abs(gn)
-    if gna < vcut:
-        eps = 1.0
-    else:
-        eps = _restitution(gna, eps0, v0)
-    beta = _beta(gna, abs(gt), eps, mu, beta0, q)
-    eta = q * (1.0 + beta) / (2.0 * (1.0 + q))
+    gn, gt, eps, beta, eta = _contact_rule(gx, gy, nx, ny, tx, ty, eps0, mu, beta0, v0, q,
+                                           vcut)
     cn = -(1.0 + eps) * gn
     ct = -2.0 * eta * gt
     return (vx + cn * nx + ct * tx, vy + cn * ny + ct * ty, w + 2.0 * eta * gt / (q * a),
