@@ -28,6 +28,7 @@ import numpy as np
 from numba import njit
 
 from granular import config
+from granular.arguments import as_real
 from granular.material import Material
 
 __all__ = ["pair_collision", "wall_collision"]
@@ -116,16 +117,6 @@ def _vec2(name: str, value) -> np.ndarray:
     return arr
 
 
-def _scalar(name: str, value) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}={value!r} must be a real number.") from None
-    if not math.isfinite(out):
-        raise ValueError(f"{name}={value!r} must be finite.")
-    return out
-
-
 def _check_common(n, material, d):
     n = _vec2("n", n)
     norm = math.hypot(n[0], n[1])
@@ -133,9 +124,7 @@ def _check_common(n, material, d):
         raise ValueError(f"n={n.tolist()} must be a unit vector (|n| = {norm!r}).")
     if not isinstance(material, Material):
         raise ValueError(f"material={material!r} must be a granular.Material.")
-    d = _scalar("d", d)
-    if d <= 0.0:
-        raise ValueError(f"d={d!r} must be > 0.")
+    d = as_real("d", d, positive=True)
     return n, d
 
 
@@ -171,8 +160,8 @@ def pair_collision(v1, w1, v2, w2, n, material: Material, d: float):
     """
     v1 = _vec2("v1", v1)
     v2 = _vec2("v2", v2)
-    w1 = _scalar("w1", w1)
-    w2 = _scalar("w2", w2)
+    w1 = as_real("w1", w1)
+    w2 = as_real("w2", w2)
     n, d = _check_common(n, material, d)
     a = 0.5 * d
     gn = (v1[0] - v2[0]) * n[0] + (v1[1] - v2[1]) * n[1]
@@ -215,7 +204,7 @@ def wall_collision(v, w, n, material: Material, d: float):
         away from the wall (``g_n > 0`` beyond round-off).
     """
     v = _vec2("v", v)
-    w = _scalar("w", w)
+    w = as_real("w", w)
     n, d = _check_common(n, material, d)
     a = 0.5 * d
     gn = v[0] * n[0] + v[1] * n[1]

@@ -69,6 +69,7 @@ import numpy as np
 
 from granular import _engine as E
 from granular import config
+from granular.arguments import as_real
 from granular.material import Material
 
 __all__ = ["RunSummary", "System", "make_rough_bed"]
@@ -232,22 +233,6 @@ def _loose_positions(n: int, d: float, period: float, y_min: float, fill: float,
     return out
 
 
-def _as_float(name, value, *, positive=False, nonneg=False):
-    if isinstance(value, bool):
-        raise ValueError(f"{name}={value!r} must be a real number, not a bool.")
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}={value!r} must be a real number.") from None
-    if not math.isfinite(out):
-        raise ValueError(f"{name}={value!r} must be finite.")
-    if positive and out <= 0:
-        raise ValueError(f"{name}={value!r} must be > 0.")
-    if nonneg and out < 0:
-        raise ValueError(f"{name}={value!r} must be >= 0.")
-    return out
-
-
 def _as_budget(max_events):
     if isinstance(max_events, bool) or not isinstance(max_events, (int, np.integer)) or (
             max_events < 0):
@@ -327,20 +312,20 @@ class System:
 
     def __init__(self, positions, d, material, velocities=None, omegas=None, period=1.0,
                  height=None, gravity=1.0, floor=True, bed=None, seed=0):
-        d = _as_float("d", d, positive=True)
+        d = as_real("d", d, positive=True)
         if not isinstance(material, Material):
             raise ValueError(f"material={material!r} must be a granular.Material.")
-        period = _as_float("period", period, positive=True)
+        period = as_real("period", period, positive=True)
         if period < 2.0 * d:
             raise ValueError(f"period={period} must be >= 2 d = {2 * d}.")
-        gravity = _as_float("gravity", gravity, nonneg=True)
+        gravity = as_real("gravity", gravity, nonneg=True)
         if not isinstance(floor, (bool, np.bool_)):
             raise ValueError(f"floor={floor!r} must be True or False.")
         floor = bool(floor)
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ValueError(f"seed={seed!r} must be a non-negative integer.")
         if height is not None:
-            height = _as_float("height", height, positive=True)
+            height = as_real("height", height, positive=True)
             if height < 2.0 * d:
                 raise ValueError(f"height={height} must be >= 2 d = {2 * d}.")
             if floor or bed is not None:
@@ -672,7 +657,7 @@ class System:
         RunSummary
             What happened during the step (``reason='time'`` or ``'max_events'``).
         """
-        dt = _as_float("dt", dt, nonneg=True)
+        dt = as_real("dt", dt, nonneg=True)
         budget = 2**62 if max_events is None else _as_budget(max_events)
         return self._run(self.time + dt, budget, E.MODE_ADVANCE)
 
