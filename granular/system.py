@@ -71,6 +71,7 @@ from granular import _engine as E
 from granular import config
 from granular.arguments import as_real
 from granular.material import Material
+from granular.rsa import random_sequential_addition
 
 __all__ = ["RunSummary", "System", "make_rough_bed"]
 
@@ -198,38 +199,10 @@ def _loose_positions(n: int, d: float, period: float, y_min: float, fill: float,
     """
     rng = np.random.default_rng([int(seed), 0x5EED])
     h = n * math.pi * d * d / 4.0 / (fill * period)
-    nx = max(1, math.floor(period / d))
-    cw = period / nx
-    grid: dict = {}
-    out = np.empty((n, 2))
-    k = 0
-    tries = 0
-    while k < n:
-        tries += 1
-        if tries > 2000 * n + 10000:
-            raise ValueError(f"could not place {n} disks at fill={fill}; lower it.")
-        x = rng.uniform(0.0, period)
-        y = rng.uniform(y_min, y_min + h)
-        cx = min(int(x / cw), nx - 1)
-        cy = math.floor(y / cw)
-        ok = True
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                for j in grid.get(((cx + dx) % nx, cy + dy), ()):
-                    rx = x - out[j, 0]
-                    rx -= period * round(rx / period)
-                    ry = y - out[j, 1]
-                    if rx * rx + ry * ry < d * d * (1.0 + 1e-9):
-                        ok = False
-                        break
-                if not ok:
-                    break
-            if not ok:
-                break
-        if ok:
-            out[k] = x, y
-            grid.setdefault((cx, cy), []).append(k)
-            k += 1
+    out, placed = random_sequential_addition(n, rng, d, period, y_min, y_min + h,
+                                             2000 * n + 10000)
+    if placed < n:
+        raise ValueError(f"could not place {n} disks at fill={fill}; lower it.")
     return out
 
 

@@ -45,7 +45,6 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numba
 import numpy as np
 import pandas as pd
 
@@ -53,6 +52,7 @@ from compare.fileio import atomic_path, atomic_write_text
 from compare.packing import packing_fraction
 from granular import checkpoint as _ckpt
 from granular import trajectory as _traj
+from granular.rsa import random_sequential_addition
 from granular.schedule import Schedule, validate_xi
 
 __all__ = [
@@ -130,52 +130,6 @@ def fill_height(n: int, d: float, period: float = 1.0) -> float:
     return d / 2.0 + max(strip, d)
 
 
-@numba.njit(cache=True)
-def _rsa_kernel(cand, d, period, ncx, ncy, cell_w, cell_h, y_lo, grid, counts, out, n_out):
-    """Accept candidates in order when they overlap no accepted disk.
-
-    ``cand`` (M, 2) candidate centres; ``grid`` (ncx, ncy, cap) accepted-disk
-    indices per cell; ``counts`` (ncx, ncy); ``out`` (N, 2) accepted centres,
-    ``n_out`` how many are already accepted. Returns the new ``n_out``.
-    """
-    n_max = out.shape[0]
-    cap = grid.shape[2]
-    d2 = d * d
-    for k in range(cand.shape[0]):
-        if n_out >= n_max:
-            break
-        x = cand[k, 0]
-        y = cand[k, 1]
-        cx = min(int(x / cell_w), ncx - 1)
-        cy = min(int((y - y_lo) / cell_h), ncy - 1)
-        ok = True
-        for dx in range(-1, 2):
-            ix = (cx + dx) % ncx
-            for dy in range(-1, 2):
-                iy = cy + dy
-                if iy < 0 or iy >= ncy:
-                    continue
-                for m in range(counts[ix, iy]):
-                    j = grid[ix, iy, m]
-                    rx = x - out[j, 0]
-                    rx -= period * np.floor(rx / period + 0.5)
-                    ry = y - out[j, 1]
-                    if rx * rx + ry * ry < d2:
-                        ok = False
-                        break
-                if not ok:
-                    break
-            if not ok:
-                break
-        if ok and counts[cx, cy] < cap:
-            out[n_out, 0] = x
-            out[n_out, 1] = y
-            grid[cx, cy, counts[cx, cy]] = n_out
-            counts[cx, cy] += 1
-            n_out += 1
-    return n_out
-
-
 def initial_positions(
     n: int, rng: np.random.Generator, d: float, period: float = 1.0
 ) -> np.ndarray:
@@ -211,26 +165,8 @@ def initial_positions(
         raise ValueError(f"need 0 < d <= period, got d={d!r}, period={period!r}.")
     top = fill_height(n, d, period)
     while True:
-        y_lo, y_hi = d, max(top - d / 2.0, d)
-        ncx = max(1, int(period / d))
-        cell_w = period / ncx
-        ncy = max(1, int((y_hi - y_lo) / d))
-        cell_h = (y_hi - y_lo) / ncy if y_hi > y_lo else d  # >= d
-        grid = np.empty((ncx, ncy, 16), dtype=np.int64)
-        counts = np.zeros((ncx, ncy), dtype=np.int64)
-        out = np.empty((n, 2))
-        placed = 0
-        budget = RSA_ATTEMPTS_PER_DISK * n
-        batch = max(4 * n, 1024)
-        while placed < n and budget > 0:
-            m = min(batch, budget)
-            cand = np.column_stack(
-                [rng.uniform(0.0, period, m), rng.uniform(y_lo, y_hi, m)]
-            )
-            budget -= m
-            placed = _rsa_kernel(
-                cand, d, period, ncx, ncy, cell_w, cell_h, y_lo, grid, counts, out, placed
-            )
+        out, placed = random_sequential_addition(n, rng, d, period, d, max(top - d / 2.0, d),
+                                                 RSA_ATTEMPTS_PER_DISK * n)
         if placed == n:
             return out
         top = d / 2.0 + (top - d / 2.0) * RSA_GROWTH
