@@ -6,7 +6,9 @@ Design (notes/event-driven.md):
   t_local, t_last_collision, status)`` (status mirrored as a float so the
   neighbour loop touches one cache line per neighbour) is disk i's state at its own last event time;
   a disk is advanced only when it takes part in an event.  ``ist[i] = (status,
-  column, row, counter, n_low, n_collisions, n_fast, -)``.  Rows 0..N-1 are the
+  column, row, counter, n_low, n_collisions, n_fast, cell)`` (cell = the index
+  of its neighbourhood array, column * ny + row mod ny, kept so that no
+  prediction divides by ny).  Rows 0..N-1 are the
   mobile disks, rows N..M-1 the bed disks (status FIXED).  One 64-byte row per
   disk and dtype, so a disk's state is one cache line.
 * **Cell grid** with square-ish cells of side ≥ d; x is periodic with ``nx``
@@ -69,7 +71,7 @@ from granular.collision import _pair_kernel, _wall_kernel
 FX, FY, FVX, FVY, FW, FT, FTC, FST = 0, 1, 2, 3, 4, 5, 6, 7
 NF = 8
 # ---- column indices of ist (int64 state) ----
-IST, ICI, IKR, ICNT, ILOW, INCOLL, IFAST = 0, 1, 2, 3, 4, 5, 6
+IST, ICI, IKR, ICNT, ILOW, INCOLL, IFAST, ICELL = 0, 1, 2, 3, 4, 5, 6, 7
 NI = 8
 # ---- status ----
 MOVING, FROZEN, FIXED = 0, 1, 2
@@ -506,10 +508,11 @@ def _t_static(rx, ry, vx, vy, h, d, T, maxit):
 
 # =============================================================== state helpers
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _min_image(fs, i, k, L, H, per_y):
-    """r_i - r_k (stored states) for the nearest periodic image of disk k."""
-    sx = L * math.floor((fs[i, FX] - fs[k, FX]) / L + 0.5)
-    sy = H * math.floor((fs[i, FY] - fs[k, FY]) / H + 0.5) if per_y != 0 else 0.0
+def _min_image(fs, i, k, L, H, iL, iH, per_y):
+    """r_i - r_k (stored states) for the nearest periodic image of disk k
+    (``iL``, ``iH``: 1 / L, 1 / H, so that no division is made per event)."""
+    sx = L * math.floor((fs[i, FX] - fs[k, FX]) * iL + 0.5)
+    sy = H * math.floor((fs[i, FY] - fs[k, FY]) * iH + 0.5) if per_y != 0 else 0.0
     return fs[i, FX] - (fs[k, FX] + sx), fs[i, FY] - (fs[k, FY] + sy)
 
 
@@ -524,7 +527,7 @@ def _advance_disk(fs, i, t, g):
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _scan_neighbours(i, now, x, y, vx, vy, best, fs, nbc, nbn, c, fpar, gravity):
+def _scan_neighbours(i, now, x, y, vx, vy, best, fs, fsf, nbc, nbn, c, fpar, gravity):
     """Earliest contact of disk i (state x, y, vx, vy at ``now``) with the disks
     listed for its cell c, if before ``best``: (time, partner) or (best, -1).
     ``gravity`` is a compile-time constant at each call site, so the g = 0 copy
@@ -542,21 +545,21 @@ def _scan_neighbours(i, now, x, y, vx, vy, best, fs, nbc, nbn, c, fpar, gravity)
     # which is right: a disk never meets its own image, as L, H >= 2 d)
     for m in range(nbn[c]):
         code = nbc[c, m]
-        j = code >> 8
+        j = (code >> 8) & 0x7FFFFF
         if j == i:
             continue
         sx = fpar[P_SHX + (code & 15)]
         sy = fpar[P_SHY + (code & 15)]
-        if fs[j, FST] == 0.0:  # MOVING: straight relative motion, a quadratic
-            dtj = now - fs[j, FT]
-            rx = x - (fs[j, FX] + fs[j, FVX] * dtj + sx)
+        if fsf[NF * j + FST] == 0.0:  # MOVING: straight relative motion, a quadratic
+            dtj = now - fsf[NF * j + FT]
+            rx = x - (fsf[NF * j + FX] + fsf[NF * j + FVX] * dtj + sx)
             if gravity:
-                ry = y - (fs[j, FY] + (fs[j, FVY] - h * dtj) * dtj + sy)
-                uy = vy - (fs[j, FVY] - g * dtj)
+                ry = y - (fsf[NF * j + FY] + (fsf[NF * j + FVY] - h * dtj) * dtj + sy)
+                uy = vy - (fsf[NF * j + FVY] - g * dtj)
             else:
-                ry = y - (fs[j, FY] + fs[j, FVY] * dtj + sy)
-                uy = vy - fs[j, FVY]
-            ux = vx - fs[j, FVX]
+                ry = y - (fsf[NF * j + FY] + fsf[NF * j + FVY] * dtj + sy)
+                uy = vy - fsf[NF * j + FVY]
+            ux = vx - fsf[NF * j + FVX]
             b = rx * ux + ry * uy
             cc = rx * rx + ry * ry - d2
             disc = b * b - (ux * ux + uy * uy) * cc
@@ -578,13 +581,12 @@ def _scan_neighbours(i, now, x, y, vx, vy, best, fs, nbc, nbn, c, fpar, gravity)
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _predict(i, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats):
+def _predict(i, now, fs, fsf, ist, et, ei, nbc, nbn, fpar, ipar, stats):
     """Compute and store disk i's earliest event (disk i must be at time ``now``)."""
     d = fpar[P_D]
     g = fpar[P_G]
     cw = fpar[P_CW]
     ch = fpar[P_CH]
-    ny = ipar[I_NY]
     x = fs[i, FX]
     y = fs[i, FY]
     vx = fs[i, FVX]
@@ -621,11 +623,11 @@ def _predict(i, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats):
             btype = EV_FLOOR
     # ---- neighbours (a separate loop for g = 0, without the gravity terms)
     if g == 0.0:
-        best, bpart = _scan_neighbours(i, now, x, y, vx, vy, best, fs, nbc, nbn,
-                                       ist[i, ICI] * ny + kr % ny, fpar, False)
+        best, bpart = _scan_neighbours(i, now, x, y, vx, vy, best, fs, fsf, nbc, nbn,
+                                       ist[i, ICELL], fpar, False)
     else:
-        best, bpart = _scan_neighbours(i, now, x, y, vx, vy, best, fs, nbc, nbn,
-                                       ist[i, ICI] * ny + kr % ny, fpar, True)
+        best, bpart = _scan_neighbours(i, now, x, y, vx, vy, best, fs, fsf, nbc, nbn,
+                                       ist[i, ICELL], fpar, True)
     if bpart >= 0:
         btype = EV_PAIR if fs[bpart, FST] == 0.0 else EV_STATIC
         bcnt = ist[bpart, ICNT]
@@ -638,15 +640,14 @@ def _predict(i, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats):
 @njit(cache=True, _nrt=False, error_model="numpy")
 def _repredict_neighbours(k, now, fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats):
     """Re-predict every moving disk in the 3 x 3 cells around disk k."""
-    ny = ipar[I_NY]
     leaf0 = ipar[I_LEAF0]
     g = fpar[P_G]
-    c = ist[k, ICI] * ny + ist[k, IKR] % ny
+    c = ist[k, ICELL]
     for m in range(nbn[c]):
         j = nbc[c, m] >> 8
         if j != k and ist[j, IST] == MOVING:
             _advance_disk(fs, j, now, g)
-            _predict(j, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats)
+            _predict(j, now, fs, fs.reshape(fs.size), ist, et, ei, nbc, nbn, fpar, ipar, stats)
             _tree_update(tree, tk, et, leaf0, j)
 
 
@@ -752,6 +753,7 @@ def assign_cells(fs, ist, nbn, fpar, ipar):
                 kr = ny - 1
         ist[i, ICI] = ci
         ist[i, IKR] = kr
+        ist[i, ICELL] = ci * ny + kr % ny
         for slot in range(9):
             c, _sc = _nbh_target(ci, kr, slot, nx, ny, per_y)
             nbn[c] += 1
@@ -780,7 +782,6 @@ def first_overlap(fs, ist, nbc, nbn, fpar, ipar, tol):
     """First disk pair closer than d (1 - tol): (i, j, distance) with i < j
     minimal (i mobile, j mobile or bed), or (-1, -1, 0)."""
     N = ipar[I_N]
-    ny = ipar[I_NY]
     L = fpar[P_L]
     H = fpar[P_H]
     d = fpar[P_D]
@@ -788,7 +789,7 @@ def first_overlap(fs, ist, nbc, nbn, fpar, ipar, tol):
     for i in range(N):
         bestj = -1
         bestr = 0.0
-        c = ist[i, ICI] * ny + ist[i, IKR] % ny
+        c = ist[i, ICELL]
         for m in range(nbn[c]):
             code = nbc[c, m]
             j = code >> 8
@@ -809,7 +810,6 @@ def min_pair_distance(fs, ist, nbc, nbn, fpar, ipar, t):
     """Smallest centre distance at time t over all pairs with a mobile disk
     (positions extrapolated from the delayed states), and the floor gap."""
     N = ipar[I_N]
-    ny = ipar[I_NY]
     L = fpar[P_L]
     H = fpar[P_H]
     h = 0.5 * fpar[P_G]
@@ -821,7 +821,7 @@ def min_pair_distance(fs, ist, nbc, nbn, fpar, ipar, t):
         yi = fs[i, FY] + (fs[i, FVY] - h * dti) * dti
         if yi < ymin:
             ymin = yi
-        c = ist[i, ICI] * ny + ist[i, IKR] % ny
+        c = ist[i, ICELL]
         for m in range(nbn[c]):
             code = nbc[c, m]
             j = code >> 8
@@ -844,7 +844,7 @@ def init_events(fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats, fstats):
     for i in range(N):
         if ist[i, IST] == MOVING:
             fs[i, FT] = now
-            _predict(i, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats)
+            _predict(i, now, fs, fs.reshape(fs.size), ist, et, ei, nbc, nbn, fpar, ipar, stats)
             nmov += 1
         else:
             et[i] = INF
@@ -869,6 +869,7 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
     neighbourhoods of disks that were just frozen (``fa``, ``fb``).
     """
     N = ipar[I_N]
+    fsf = fs.reshape(fs.size)
     leaf0 = ipar[I_LEAF0]
     nx = ipar[I_NX]
     ny = ipar[I_NY]
@@ -877,6 +878,8 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
     a = 0.5 * d
     L = fpar[P_L]
     H = fpar[P_H]
+    iL = 1.0 / L
+    iH = 1.0 / H if per_y != 0 else 0.0
     g = fpar[P_G]
     eps0 = fpar[P_EPS0]
     mu = fpar[P_MU]
@@ -948,7 +951,7 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
                 _advance_disk(fs, j, now, g)
                 # same arithmetic as _predict/_t_pair, so "receding" here means
                 # the re-prediction also finds no contact (no skip-predict loop)
-                rx, ry = _min_image(fs, i, j, L, H, per_y)
+                rx, ry = _min_image(fs, i, j, L, H, iL, iH, per_y)
                 ux = fs[i, FVX] - fs[j, FVX]
                 uy = fs[i, FVY] - fs[j, FVY]
                 r = math.sqrt(rx * rx + ry * ry)
@@ -995,7 +998,7 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
                 if ist[k, ICNT] != ei[i, 2] or ist[k, IST] == MOVING:
                     stats[S_STALE] += 1
                     valid = False
-                rx, ry = _min_image(fs, i, k, L, H, per_y)
+                rx, ry = _min_image(fs, i, k, L, H, iL, iH, per_y)
                 r = math.sqrt(rx * rx + ry * ry)
                 nxv = rx / r
                 nyv = ry / r
@@ -1061,13 +1064,14 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
                 _nbh_move(nbc, nbn, epos, i, ci0, kr0, ci1, kr1, off, nx, ny, per_y)
             ist[i, ICI] = ci1
             ist[i, IKR] = kr1
+            ist[i, ICELL] = ci1 * ny + (kr1 if per_y != 0 else kr1 % ny)
             stats[S_EVENTS] += 1
             stats[S_CELL] += 1
         # ---- single prediction site (inlined)
         for kk in range(2):
             k = pa if kk == 0 else pb
             if k >= 0:
-                _predict(k, now, fs, ist, et, ei, nbc, nbn, fpar, ipar, stats)
+                _predict(k, now, fs, fsf, ist, et, ei, nbc, nbn, fpar, ipar, stats)
                 _tree_update(tree, tk, et, leaf0, k)
         if fa >= 0:
             _repredict_neighbours(fa, now, fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats)
