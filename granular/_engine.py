@@ -51,11 +51,15 @@ Design (notes/event-driven.md):
 * **Rest rule** (SPEC §4) and the Zeno handling (ours) are documented in
   :mod:`granular.system` and :mod:`granular.config`.
 * **Where the time goes** (perf, cpu-clock samples on ``run``, elastic gas
-  N = 4000 at 1.57e6 collisions/s): the candidate loop of the predictions 41 %
-  (about 20 ns per candidate, 4.9 candidates per prediction, 2.6 predictions per
-  collision: a chain of dependent loads and flops ending in a sqrt and a
-  division), the calendar tree 12 %, the rest spread over event handling with
-  no spot above 3.5 %.
+  N = 4000 at 1.66e6 collisions/s): the candidate loop of the predictions 40 %
+  (about 19 ns per candidate, 13.4 candidates per collision from 2.6
+  predictions: a chain of dependent loads and flops, and for 2.4 of them a sqrt
+  and a division), the calendar tree 12 %, the rest spread over event handling
+  with no spot above 4 %.  Measured and not kept: cells of 1.1 / 1.25 / 1.5 d
+  (fewer crossings, more candidates and stale events: 2 / 6 / 14 % slower), a
+  branch-free candidate loop (sqrt and division for every candidate: 20 %
+  slower), an 8-ary calendar tree (no change), a tree update without the early
+  exit (25 % slower), FMA contraction (no change).
 """
 
 from __future__ import annotations
