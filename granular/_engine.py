@@ -531,9 +531,9 @@ def _advance_disk(fs, i, t, g):
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _scan_neighbours(i, now, x, y, vx, vy, best, fs, fsf, nbc, nbn, c, fpar, gravity):
-    """Earliest contact of disk i (state x, y, vx, vy at ``now``) with the disks
-    listed for its cell c, if before ``best``: (time, partner) or (best, -1).
+def _scan_neighbours(now, x, y, vx, vy, best, fs, fsf, nbc, nbn, c, fpar, gravity):
+    """Earliest contact of a moving disk (state x, y, vx, vy at ``now``) with the
+    disks listed for its cell c, if before ``best``: (time, partner) or (best, -1).
     ``gravity`` is a compile-time constant at each call site, so the g = 0 copy
     carries no gravity terms in its candidate loop (measured on the elastic gas:
     1.51e6 -> 1.54e6 collisions/s)."""
@@ -543,15 +543,14 @@ def _scan_neighbours(i, now, x, y, vx, vy, best, fs, fsf, nbc, nbn, c, fpar, gra
     d2 = d * d
     bpart = -1
     # ---- neighbours: one contiguous array per cell lists the disks of its 3 x 3
-    # cells, i itself included (skipping it is cheaper than evaluating it: an
-    # evaluation is a ~45-cycle chain of dependent loads and flops; measured
-    # 158 -> 138 ns per prediction; in small grids its images are skipped too,
-    # which is right: a disk never meets its own image, as L, H >= 2 d)
+    # cells, i itself included.  Its own entries need no test: i is moving and
+    # at ``now``, so for them u = 0 exactly, b = 0 and the contact test below
+    # rejects them (in small grids they are its periodic images, which it never
+    # meets, as L, H >= 2 d).  With the contact test as one branch, evaluating
+    # the entry costs no more than the skip's mispredicted branch (measured).
     for m in range(nbn[c]):
         code = nbc[c, m]
         j = (code >> 8) & 0x7FFFFF
-        if j == i:
-            continue
         sx = fpar[P_SHX + (code & 15)]
         sy = fpar[P_SHY + (code & 15)]
         if fsf[NF * j + FST] == 0.0:  # MOVING: straight relative motion, a quadratic
@@ -567,9 +566,11 @@ def _scan_neighbours(i, now, x, y, vx, vy, best, fs, fsf, nbc, nbn, c, fpar, gra
             b = rx * ux + ry * uy
             cc = rx * rx + ry * ry - d2
             disc = b * b - (ux * ux + uy * uy) * cc
-            # approaching, contact possible and not later than ``best`` (t >=
-            # c / (-2 b)); one combined test, so one branch to predict
-            if (b < 0.0) & (disc > 0.0) & (cc < -2.0 * b * best):
+            # approaching (b < 0), contact possible (disc > 0) and not later
+            # than ``best`` (t >= cc / (-2 b)), as one max(...) < 0: written
+            # with ``&`` LLVM made it three branches, two of them unpredictable
+            # (measured: 1.66e6 -> 1.74e6 collisions/s)
+            if max(b, -disc, cc + 2.0 * b * best) < 0.0:
                 t = cc / (-b + math.sqrt(disc))
                 if t < 0.0:
                     t = 0.0  # touching/overlapping and approaching: now
@@ -627,10 +628,10 @@ def _predict(i, now, fs, fsf, ist, et, ei, nbc, nbn, fpar, ipar, stats):
             btype = EV_FLOOR
     # ---- neighbours (a separate loop for g = 0, without the gravity terms)
     if g == 0.0:
-        best, bpart = _scan_neighbours(i, now, x, y, vx, vy, best, fs, fsf, nbc, nbn,
+        best, bpart = _scan_neighbours(now, x, y, vx, vy, best, fs, fsf, nbc, nbn,
                                        ist[i, ICELL], fpar, False)
     else:
-        best, bpart = _scan_neighbours(i, now, x, y, vx, vy, best, fs, fsf, nbc, nbn,
+        best, bpart = _scan_neighbours(now, x, y, vx, vy, best, fs, fsf, nbc, nbn,
                                        ist[i, ICELL], fpar, True)
     if bpart >= 0:
         btype = EV_PAIR if fs[bpart, FST] == 0.0 else EV_STATIC
