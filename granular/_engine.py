@@ -374,6 +374,21 @@ def _t_line_down(y, vy, g, b):
     return (vy + s) / g
 
 
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _t_wall_linear(p, v, k, w, down):
+    """Next cell wall of a coordinate p at constant speed v (cells of width w,
+    p in cell k): (time, event type ``down - 1`` (wall above) or ``down``), or
+    (inf, ``down``) if v = 0.  The same arithmetic as the branchy form of
+    ``_predict``, so the same times, but with selects and integer arithmetic
+    only: LLVM turns a select between two event types into a branch."""
+    pos = v > 0.0
+    b = (k + 1) * w if pos else k * w
+    t = (b - p) / (v if v != 0.0 else 1.0)
+    t = t if t > 0.0 else 0.0
+    t = t if v != 0.0 else INF
+    return t, down - pos
+
+
 @njit(cache=True, _nrt=False, error_model="numpy")
 def _t_floor(y, vy, g, a):
     """Floor contact y(t) = a: like _t_line_down but touching + g>0 + vy=0 -> now."""
@@ -603,23 +618,31 @@ def _predict(i, now, fs, fsf, ist, et, ei, nbc, nbn, fpar, ipar, stats):
     bpart = -1
     bcnt = 0
     # ---- cell crossings
-    if vx > 0.0:
-        t = ((ci + 1) * cw - x) / vx
-        best = t if t > 0.0 else 0.0
-        btype = EV_XP
-    elif vx < 0.0:
-        t = (ci * cw - x) / vx
-        best = t if t > 0.0 else 0.0
-        btype = EV_XM
-    t = _t_line_up(y, vy, g, (kr + 1) * ch)
-    if t < best:
-        best = t
-        btype = EV_YP
+    if g == 0.0:
+        # branch-free: the signs of vx and vy are coin flips, and as branches
+        # they were mispredicted half the time
+        best, btype = _t_wall_linear(x, vx, ci, cw, EV_XM)
+        t, ytype = _t_wall_linear(y, vy, kr, ch, EV_YM)
+        btype += (ytype - btype) * (t < best)
+        best = min(best, t)
     else:
-        t = _t_line_down(y, vy, g, kr * ch)
+        if vx > 0.0:
+            t = ((ci + 1) * cw - x) / vx
+            best = t if t > 0.0 else 0.0
+            btype = EV_XP
+        elif vx < 0.0:
+            t = (ci * cw - x) / vx
+            best = t if t > 0.0 else 0.0
+            btype = EV_XM
+        t = _t_line_up(y, vy, g, (kr + 1) * ch)
         if t < best:
             best = t
-            btype = EV_YM
+            btype = EV_YP
+        else:
+            t = _t_line_down(y, vy, g, kr * ch)
+            if t < best:
+                best = t
+                btype = EV_YM
     # ---- floor
     if ipar[I_FLOOR] != 0:
         t = _t_floor(y, vy, g, 0.5 * d)
