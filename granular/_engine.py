@@ -172,48 +172,74 @@ def _nbh_remove(nbc, nbn, epos, j, ci, kr, nx, ny, per_y):
         _nbh_drop(nbc, nbn, epos, c, epos[j, slot])
 
 
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _slot_step(slot, off):
+def _slot_step(slot: int, off: int) -> bool:
     """Slot ``slot + off`` is a slot of the same 3 x 3 block (off = +-3: one
     column, off = +-1: one row within the column)."""
-    if off == 3 or off == -3:
+    if off in (3, -3):
         return 0 <= slot + off <= 8
     return 0 <= slot % 3 + off <= 2
 
 
+def _move_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Slot tables of a cell crossing, one row per direction q = type - EV_XP
+    (+x, -x, +y, -y; slot offset ``MOVE_OFF[q]``): the 3 slots of the old
+    block that leave it (``MOVE_DROP``), the 6 new slots s that keep their
+    entry from old slot s + off (``MOVE_KEEP``, in an order that reads each
+    source before it is overwritten) and the 3 new slots that get a new entry
+    (``MOVE_ADD``).  Tables instead of per-slot tests on the direction: those
+    tests were branches that the random direction made unpredictable."""
+    offs = np.array([3, -3, 1, -1], dtype=np.int64)
+    drop = np.zeros((4, 3), dtype=np.int64)
+    keep = np.zeros((4, 6), dtype=np.int64)
+    add = np.zeros((4, 3), dtype=np.int64)
+    for q, off in enumerate(offs):
+        drop[q] = [s for s in range(9) if not _slot_step(s, -off)]
+        order = range(9) if off > 0 else range(8, -1, -1)
+        keep[q] = [s for s in order if _slot_step(s, off)]
+        add[q] = [s for s in order if not _slot_step(s, off)]
+    return offs, drop, keep, add
+
+
+MOVE_OFF, MOVE_DROP, MOVE_KEEP, MOVE_ADD = _move_tables()
+
+
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _nbh_move(nbc, nbn, epos, j, ci0, kr0, ci1, kr1, off, nx, ny, per_y):
+def _nbh_move(nbc, nbn, epos, j, ci0, kr0, ci1, kr1, q, nx, ny, per_y):
     """Move disk j's entries from the block around cell (ci0, kr0) to the block
-    around the adjacent cell (ci1, kr1), for grids of at least 3 x 3 cells:
-    new slot s is old slot s + off (off = 3 / -3 / 1 / -1 for a step of
-    +x / -x / +y / -y).  The six shared cells keep their entry, rewritten with
-    the new slot and shift; three entries are removed and three appended."""
-    for slot in range(9):
-        if not _slot_step(slot, -off):
-            c, _sc = _nbh_target(ci0, kr0, slot, nx, ny, per_y)
-            _nbh_drop(nbc, nbn, epos, c, epos[j, slot])
-    for k in range(9):
-        slot = k if off > 0 else 8 - k  # sources are read before being overwritten
+    around the adjacent cell (ci1, kr1) in direction q, for grids of at least
+    3 x 3 cells: new slot s is old slot s + MOVE_OFF[q].  The six shared cells
+    keep their entry, rewritten with the new slot and shift; three entries are
+    removed and three appended (the appended cells are the new row, distinct
+    from the kept ones, so the order of the two loops does not matter)."""
+    off = MOVE_OFF[q]
+    for r in range(3):
+        slot = MOVE_DROP[q, r]
+        c, _sc = _nbh_target(ci0, kr0, slot, nx, ny, per_y)
+        _nbh_drop(nbc, nbn, epos, c, epos[j, slot])
+    for r in range(6):
+        slot = MOVE_KEEP[q, r]
         c, sc = _nbh_target(ci1, kr1, slot, nx, ny, per_y)
-        if _slot_step(slot, off):
-            m = epos[j, slot + off]
-        else:
-            m = nbn[c]
-            nbn[c] = m + 1
+        m = epos[j, slot + off]
+        nbc[c, m] = (j << 8) | (slot << 4) | sc
+        epos[j, slot] = m
+    for r in range(3):
+        slot = MOVE_ADD[q, r]
+        c, sc = _nbh_target(ci1, kr1, slot, nx, ny, per_y)
+        m = nbn[c]
+        nbn[c] = m + 1
         nbc[c, m] = (j << 8) | (slot << 4) | sc
         epos[j, slot] = m
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _nbh_move_fits(nbn, cap, ci1, kr1, off, nx, ny, per_y):
-    """Whether ``_nbh_move`` into cell (ci1, kr1) with step ``off`` finds room:
+def _nbh_move_fits(nbn, cap, ci1, kr1, q, nx, ny, per_y):
+    """Whether ``_nbh_move`` into cell (ci1, kr1) in direction q finds room:
     only its three appended entries add to an array."""
-    for slot in range(9):
-        if not _slot_step(slot, off):
-            c, _sc = _nbh_target(ci1, kr1, slot, nx, ny, per_y)
-            if nbn[c] >= cap:
-                return False
-    return True
+    room = True
+    for r in range(3):
+        c, _sc = _nbh_target(ci1, kr1, MOVE_ADD[q, r], nx, ny, per_y)
+        room &= nbn[c] < cap
+    return room
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
@@ -925,6 +951,9 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
     code = RC_OK
     ci1 = 0
     kr1 = 0
+    qd = 0
+    wrapx = 0
+    wrapy = 0
     while True:
         if mode == MODE_SETTLE and stats[S_NMOVING] == 0:
             code = RC_AT_REST
@@ -941,22 +970,19 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
             break
         typ = ei[i, 0]
         if typ >= EV_XP:
-            # a cell crossing: the new cell, and room for it in the arrays
-            ci1 = ist[i, ICI]
-            kr1 = ist[i, IKR]
-            if typ == EV_XP:
-                ci1 = ci1 + 1 if ci1 + 1 < nx else 0
-            elif typ == EV_XM:
-                ci1 = ci1 - 1 if ci1 > 0 else nx - 1
-            elif typ == EV_YP:
-                kr1 = kr1 + 1 if (per_y == 0 or kr1 + 1 < ny) else 0
-            else:
-                kr1 = kr1 - 1 if (per_y == 0 or kr1 > 0) else ny - 1
-            off = 3 if typ == EV_XP else (-3 if typ == EV_XM else (1 if typ == EV_YP else -1))
+            # a cell crossing: the new cell, and room for it in the arrays.
+            # Arithmetic on the direction qd, not branches: it is random
+            qd = typ - EV_XP
+            ci1 = ist[i, ICI] + (qd == 0) - (qd == 1)
+            kr1 = ist[i, IKR] + (qd == 2) - (qd == 3)
+            wrapx = (ci1 >= nx) - (ci1 < 0)  # +1: wrapped past the right edge
+            ci1 -= wrapx * nx
+            wrapy = ((kr1 >= ny) - (kr1 < 0)) * (per_y != 0)
+            kr1 -= wrapy * ny
             if small_grid:
                 room = _nbh_fits(nbn, cap, ist[i, ICI], ist[i, IKR], ci1, kr1, nx, ny, per_y)
             else:
-                room = _nbh_move_fits(nbn, cap, ci1, kr1, off, nx, ny, per_y)
+                room = _nbh_move_fits(nbn, cap, ci1, kr1, qd, nx, ny, per_y)
             if not room:
                 code = RC_GROW
                 break
@@ -1077,19 +1103,21 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
             # cell crossing (the new cell (ci1, kr1) was found above)
             ci0 = ist[i, ICI]
             kr0 = ist[i, IKR]
-            if typ == EV_XP and ci0 == nx - 1:
-                fs[i, FX] -= L
-            elif typ == EV_XM and ci0 == 0:
-                fs[i, FX] += L
-            elif typ == EV_YP and per_y != 0 and kr0 == ny - 1:
-                fs[i, FY] -= H
-            elif typ == EV_YM and per_y != 0 and kr0 == 0:
-                fs[i, FY] += H
+            if wrapx != 0:  # across the periodic edge (rare, so predictable)
+                if wrapx > 0:
+                    fs[i, FX] -= L
+                else:
+                    fs[i, FX] += L
+            if wrapy != 0:
+                if wrapy > 0:
+                    fs[i, FY] -= H
+                else:
+                    fs[i, FY] += H
             if small_grid:
                 _nbh_remove(nbc, nbn, epos, i, ci0, kr0, nx, ny, per_y)
                 _nbh_insert(nbc, nbn, epos, i, ci1, kr1, nx, ny, per_y)
             else:
-                _nbh_move(nbc, nbn, epos, i, ci0, kr0, ci1, kr1, off, nx, ny, per_y)
+                _nbh_move(nbc, nbn, epos, i, ci0, kr0, ci1, kr1, qd, nx, ny, per_y)
             ist[i, ICI] = ci1
             ist[i, IKR] = kr1
             ist[i, ICELL] = ci1 * ny + (kr1 if per_y != 0 else kr1 % ny)
