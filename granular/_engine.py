@@ -38,8 +38,9 @@ Design (notes/event-driven.md):
   missed).  Pair events carry the partner's counter for lazy invalidation; a
   disk's counter changes only when its trajectory changes (collision, freeze).
 * **Calendar**: complete 4-ary tournament tree over the N mobile disks (leaf i
-  = disk i, each node = index and time of its subtree's earliest event, ties to
-  the lower index so runs are deterministic).  O(log N) per update.
+  = disk i, read straight from ``et``; each internal node = index and time of
+  its subtree's earliest event, ties to the lower index so runs are
+  deterministic).  O(log N) per update.
 * **Round-off** (Bannerman et al. 2014): an overlapping/touching pair that is
   approaching collides at once, a receding one gets no event, event times are
   never before "now".  A predicted collision of two moving disks found receding
@@ -269,39 +270,46 @@ def _nbh_fits(nbn, cap, ci, kr, ci_new, kr_new, nx, ny, per_y):
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _tree_update(tree, tk, et, B, i):
-    """Leaf i's key et[i] changed: replay the matches on its path to the root.
+def _match4(k0, k1, k2, k3, i0, i1, i2, i3):
+    """Winner (key, index) of four (key, index) pairs; ties to the leftmost.
+    Selects between preloaded values, so no branch (with a binary tree looking
+    up ``et[tree[child]]`` the calendar was 24 % of the gas run, measured with
+    perf; four-way halves the levels)."""
+    a = k1 < k0
+    ka = k1 if a else k0
+    ia = i1 if a else i0
+    b = k3 < k2
+    kb = k3 if b else k2
+    ib = i3 if b else i2
+    c = kb < ka
+    return (kb if c else ka), (ib if c else ia)
 
-    A 4-ary tournament tree: node k's children are 4k+1 .. 4k+4, the leaves
-    start at B (leaf of disk i: B + i), the root is node 0.  Each node holds
-    its winner's index (``tree``) and key (``tk``); a match loads the four
-    children and selects, with no branch (with a binary tree looking up
-    ``et[tree[child]]`` the calendar was 24 % of the gas run, measured with
-    perf; four-way halves the levels).  Ties go to the leftmost child, i.e. the
-    lower disk index.  Stops once a node is unchanged: its ancestors then see
-    the same keys as before."""
-    k = B + i
-    tk[k] = et[i]
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _tree_update(tree, tk, et, B, i):
+    """Disk i's key et[i] changed: replay the matches on its path to the root.
+
+    A 4-ary tournament tree over the P (a power of 4, >= 4) slots of ``et``
+    (disks, then padding at inf): the B = (P - 1) / 3 internal nodes hold their
+    subtree's winner, index in ``tree`` and key in ``tk``; node k's children
+    are 4k+1 .. 4k+4, the root is node 0, and the children B .. B + P - 1 are
+    the disks themselves, read straight from ``et`` (disks 4m .. 4m + 3 are one
+    group of 32 bytes; a stored leaf level would duplicate ``et`` and cost a
+    cache line per update).  Ties go to the leftmost child, i.e. the lower disk
+    index.  Stops once a node is unchanged: its ancestors then see the same
+    keys as before."""
+    k = (B + i - 1) >> 2
+    f = i & ~3  # the first disk of i's group, 4 k + 1 - B
+    key, idx = _match4(et[f], et[f + 1], et[f + 2], et[f + 3], f, f + 1, f + 2, f + 3)
+    if key == tk[k] and idx == tree[k]:
+        return
+    tk[k] = key
+    tree[k] = idx
     while k > 0:
         k = (k - 1) >> 2
         f = 4 * k + 1
-        k0 = tk[f]
-        k1 = tk[f + 1]
-        k2 = tk[f + 2]
-        k3 = tk[f + 3]
-        i0 = tree[f]
-        i1 = tree[f + 1]
-        i2 = tree[f + 2]
-        i3 = tree[f + 3]
-        a = k1 < k0
-        ka = k1 if a else k0
-        ia = i1 if a else i0
-        b = k3 < k2
-        kb = k3 if b else k2
-        ib = i3 if b else i2
-        c = kb < ka
-        key = kb if c else ka
-        idx = ib if c else ia
+        key, idx = _match4(tk[f], tk[f + 1], tk[f + 2], tk[f + 3],
+                           tree[f], tree[f + 1], tree[f + 2], tree[f + 3])
         if key == tk[k] and idx == tree[k]:
             return
         tk[k] = key
@@ -309,19 +317,18 @@ def _tree_update(tree, tk, et, B, i):
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def _tree_build(tree, tk, et, B, N):
-    P4 = 3 * B + 1
-    for k in range(P4):
-        tree[B + k] = k if k < N else N
-        tk[B + k] = et[k] if k < N else INF
+def _tree_build(tree, tk, et, B):
+    """Fill the internal nodes from ``et`` (its P = 3 B + 1 slots)."""
     for k in range(B - 1, -1, -1):
         f = 4 * k + 1
-        w = f
-        for c in range(f + 1, f + 4):
-            if tk[c] < tk[w]:
-                w = c
-        tree[k] = tree[w]
-        tk[k] = tk[w]
+        if f >= B:  # children are disks
+            g = f - B
+            key, idx = _match4(et[g], et[g + 1], et[g + 2], et[g + 3], g, g + 1, g + 2, g + 3)
+        else:
+            key, idx = _match4(tk[f], tk[f + 1], tk[f + 2], tk[f + 3],
+                               tree[f], tree[f + 1], tree[f + 2], tree[f + 3])
+        tree[k] = idx
+        tk[k] = key
 
 
 # =============================================================== time solvers
@@ -902,9 +909,9 @@ def init_events(fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats, fstats):
             nmov += 1
         else:
             et[i] = INF
-    et[N] = INF
+    et[N:] = INF  # the calendar's padding slots
     stats[S_NMOVING] = nmov
-    _tree_build(tree, tk, et, ipar[I_LEAF0], N)
+    _tree_build(tree, tk, et, ipar[I_LEAF0])
 
 
 # =============================================================== event loop
@@ -1162,13 +1169,14 @@ def empty_arrays(M: int, N: int, P: int, ncells: int):
     tournament tree (winner indices and keys)."""
     fs = _aligned_zeros((M, NF), np.float64)
     ist = _aligned_zeros((M, NI), np.int64)
-    et = np.full(N + 1, np.inf)
+    et = _aligned_zeros((max(P, N + 1),), np.float64)  # 4-disk groups on 32-byte lines
+    et[:] = np.inf
     ei = np.zeros((N + 1, 3), dtype=np.int64)
     nbc = np.zeros((ncells, 0), dtype=np.int32)
     nbn = np.zeros(ncells, dtype=np.int64)
     epos = np.zeros((M, 9), dtype=np.int32)
-    tree = np.zeros(P + (P - 1) // 3, dtype=np.int64)  # 4-ary: leaves + internal nodes
-    tk = np.full(P + (P - 1) // 3, np.inf)
+    tree = np.zeros((P - 1) // 3, dtype=np.int64)  # the 4-ary tree's internal nodes
+    tk = np.full((P - 1) // 3, np.inf)
     return fs, ist, et, ei, nbc, nbn, epos, tree, tk
 
 

@@ -380,7 +380,7 @@ class System:
             # rows per column so far-flung input cannot blow up the memory
             ny = max(3, min(rows, math.ceil(4 * n / nx) + config.GRID_EXTRA_ROWS))
         m_all = n + nb
-        p_tree = 1  # leaves of the 4-ary calendar tree
+        p_tree = 4  # slots of the 4-ary calendar tree (a power of 4, at least 4)
         while p_tree < n:
             p_tree *= 4
         if m_all >= 2**23:
@@ -428,7 +428,7 @@ class System:
         ipar[E.I_NY] = ny
         ipar[E.I_PERY] = 0 if height is None else 1
         ipar[E.I_FLOOR] = 1 if floor else 0
-        ipar[E.I_LEAF0] = (p_tree - 1) // 3  # first leaf
+        ipar[E.I_LEAF0] = (p_tree - 1) // 3  # internal nodes; disk i is child B + i
         ipar[E.I_RESTN] = config.REST_COLLISIONS
         ipar[E.I_ZENON] = config.ZENO_GUARD_COLLISIONS
         self._fpar = fpar
