@@ -969,7 +969,7 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
             code = RC_MAX_EVENTS
             break
         i = tree[0]
-        t = et[i]
+        t = tk[0]  # = et[i], from the hot root rather than i's row of et
         if not t < INF:
             code = RC_NO_EVENTS
             break

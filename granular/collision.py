@@ -34,7 +34,7 @@ from granular.material import Material
 __all__ = ["pair_collision", "wall_collision"]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _restitution(v, eps0, v0):
     """ε(v) of Eq. (A4); ``v0 <= 0`` encodes constant restitution ε0."""
     if v0 <= 0.0:
@@ -44,7 +44,7 @@ def _restitution(v, eps0, v0):
     return eps0 * (v / v0) ** -0.25
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _beta(gn_abs, gt_abs, eps, mu, beta0, q):
     """Tangential restitution β of Eq. (A3) (SPEC §3 form)."""
     if gt_abs == 0.0:
@@ -68,7 +68,7 @@ def _contact_rule(gx, gy, nx, ny, tx, ty, eps0, mu, beta0, v0, q, vcut):
     return gn, gt, eps, beta, q * (1.0 + beta) / (2.0 * (1.0 + q))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _pair_kernel(v1x, v1y, w1, v2x, v2y, w2, nx, ny, eps0, mu, beta0, v0, q, a, vcut):
     """Pair collision of two equal disks (m = 1).
 
