@@ -1130,11 +1130,16 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
             ist[i, ICELL] = ci1 * ny + (kr1 if per_y != 0 else kr1 % ny)
             stats[S_EVENTS] += 1
             stats[S_CELL] += 1
-        # ---- single prediction site (inlined)
+        # ---- single prediction site (inlined); both predictions before the
+        # two calendar updates, so that the second prediction's loads overlap
+        # the first update's chain of dependent matches (same final tree)
         for kk in range(2):
             k = pa if kk == 0 else pb
             if k >= 0:
                 _predict(k, now, fs, fsf, ist, et, ei, nbc, nbn, fpar, ipar, stats)
+        for kk in range(2):
+            k = pa if kk == 0 else pb
+            if k >= 0:
                 _tree_update(tree, tk, et, leaf0, k)
         if fa >= 0:
             _repredict_neighbours(fa, now, fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats)
