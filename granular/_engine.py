@@ -27,8 +27,8 @@ Design (notes/event-driven.md):
   disk sits in nine arrays and ``epos[j, slot]`` says where: a cell crossing
   shifts the block (six entries rewritten in place, three O(1) swap-removals,
   three appends; grids under 3 x 3 cells re-list the disk).  A crossing into a
-  full array returns RC_GROW and the caller widens the arrays.  Limit: N + bed
-  disks < 2**23.
+  full array returns RC_GROW and the caller widens the arrays.  Limits: N + bed
+  disks < 2**23, at most NBH_MAX_CAP entries per array (int16 positions).
 * **Events**: one per moving disk -- its earliest of: cell crossing (vertical
   cell walls linear in t, horizontal ones quadratic under gravity), floor
   (quadratic), pair with a moving disk (same gravity ⇒ straight relative motion ⇒
@@ -113,6 +113,9 @@ INF = math.inf
 # keeps the elastic gas at 16 entries, 9 doubled them and cost 8 % at N = 16000
 NBH_MIN_CAP = 16
 NBH_SLACK = 3
+# entry positions ``epos`` are int16 in 32-byte rows (one cache line per disk;
+# int32 rows of 36 bytes straddled lines: measured 1.98e6 -> 2.00e6 coll/s)
+NBH_MAX_CAP = 32767
 
 
 # =============================================================== cells / tree
@@ -968,7 +971,7 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
         if npop >= max_events:
             code = RC_MAX_EVENTS
             break
-        i = tree[0]
+        i = tree[0] & 0x7FFFFF  # < 2**23, and known >= 0: no negative-index code
         t = tk[0]  # = et[i], from the hot root rather than i's row of et
         if not t < INF:
             code = RC_NO_EVENTS
@@ -1005,8 +1008,8 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
         fa = -1  # disks frozen in this event (their neighbours are re-predicted)
         fb = -1
         if typ == EV_PAIR:
-            j = ei[i, 1]
-            if ist[j, IST] != MOVING or ist[j, ICNT] != ei[i, 2]:
+            j = ei[i, 1] & 0x7FFFFF
+            if ((ist[j, IST] - MOVING) | (ist[j, ICNT] - ei[i, 2])) != 0:  # one branch
                 stats[S_STALE] += 1
             else:
                 _advance_disk(fs, j, now, g)
@@ -1055,7 +1058,7 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
         elif typ == EV_STATIC or typ == EV_FLOOR:
             valid = True
             if typ == EV_STATIC:
-                k = ei[i, 1]
+                k = ei[i, 1] & 0x7FFFFF
                 if ist[k, ICNT] != ei[i, 2] or ist[k, IST] == MOVING:
                     stats[S_STALE] += 1
                     valid = False
@@ -1179,7 +1182,7 @@ def empty_arrays(M: int, N: int, P: int, ncells: int):
     ei = np.zeros((N + 1, 3), dtype=np.int64)
     nbc = np.zeros((ncells, 0), dtype=np.int32)
     nbn = np.zeros(ncells, dtype=np.int64)
-    epos = np.zeros((M, 9), dtype=np.int32)
+    epos = _aligned_zeros((M, 16), np.int16)  # slots 0..8 used (see NBH_MAX_CAP)
     tree = np.zeros((P - 1) // 3, dtype=np.int64)  # the 4-ary tree's internal nodes
     tk = np.full((P - 1) // 3, np.inf)
     return fs, ist, et, ei, nbc, nbn, epos, tree, tk
@@ -1198,6 +1201,10 @@ def widen_nbh(nbc: np.ndarray, need: int) -> np.ndarray:
     """Neighbourhood arrays with room for ``need`` entries per cell plus slack
     (a multiple of 16 int32 = whole cache lines), the entries of ``nbc`` kept."""
     cap = max(NBH_MIN_CAP, 16 * math.ceil((need + NBH_SLACK) / 16))
+    if cap > NBH_MAX_CAP:
+        raise ValueError(f"a cell's 3 x 3 neighbourhood would list {need} disks; the engine "
+                         f"holds at most {NBH_MAX_CAP} (are the disks spread far above the "
+                         f"grid, so that many share a hashed row?).")
     out = _aligned_zeros((nbc.shape[0], cap), np.int32)
     out[:, : nbc.shape[1]] = nbc
     return out

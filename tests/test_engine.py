@@ -356,6 +356,16 @@ def test_small_periodic_box_in_x_and_y():
     np.testing.assert_allclose(s.velocities.sum(axis=0), p0, atol=1e-13)
 
 
+def test_neighbourhood_arrays_refuse_more_entries_than_positions_can_hold():
+    """Entry positions are int16: widening past NBH_MAX_CAP is a clear error,
+    not a silent wrap-around; up to the limit the entries are kept."""
+    nbc = np.arange(32, dtype=np.int32).reshape(2, 16)
+    wide = E.widen_nbh(nbc, 100)
+    assert wide.shape[1] >= 100 and np.array_equal(wide[:, :16], nbc)
+    with pytest.raises(ValueError, match="at most 32767"):
+        E.widen_nbh(nbc, E.NBH_MAX_CAP)
+
+
 def test_widening_full_neighbourhood_arrays_mid_run_changes_nothing():
     """Cell neighbourhood arrays cut to their current fill: the first crossing
     into a full array makes the kernel return for wider arrays and resume.  The
