@@ -1183,8 +1183,13 @@ def empty_arrays(M: int, N: int, P: int, ncells: int):
     nbc = np.zeros((ncells, 0), dtype=np.int32)
     nbn = np.zeros(ncells, dtype=np.int64)
     epos = _aligned_zeros((M, 16), np.int16)  # slots 0..8 used (see NBH_MAX_CAP)
-    tree = np.zeros((P - 1) // 3, dtype=np.int64)  # the 4-ary tree's internal nodes
-    tk = np.full((P - 1) // 3, np.inf)
+    # the 4-ary tree's internal nodes, placed so that each group of four
+    # siblings 4k+1 .. 4k+4 (32 bytes) starts on a 32-byte boundary: one cache
+    # line per match
+    nodes = (P - 1) // 3
+    tree = _aligned_zeros((nodes + 3,), np.int64)[3:]
+    tk = _aligned_zeros((nodes + 3,), np.float64)[3:]
+    tk[:] = np.inf
     return fs, ist, et, ei, nbc, nbn, epos, tree, tk
 
 
