@@ -52,15 +52,24 @@ Design (notes/event-driven.md):
 * **Rest rule** (SPEC §4) and the Zeno handling (ours) are documented in
   :mod:`granular.system` and :mod:`granular.config`.
 * **Where the time goes** (perf, cpu-clock samples on ``run``, elastic gas
-  N = 4000 at 1.66e6 collisions/s): the candidate loop of the predictions 40 %
-  (about 19 ns per candidate, 13.4 candidates per collision from 2.6
-  predictions: a chain of dependent loads and flops, and for 2.4 of them a sqrt
-  and a division), the calendar tree 12 %, the rest spread over event handling
-  with no spot above 4 %.  Measured and not kept: cells of 1.1 / 1.25 / 1.5 d
-  (fewer crossings, more candidates and stale events: 2 / 6 / 14 % slower), a
-  branch-free candidate loop (sqrt and division for every candidate: 20 %
-  slower), an 8-ary calendar tree (no change), a tree update without the early
-  exit (25 % slower), FMA contraction (no change).
+  N = 4000 at 2.0e6 collisions/s): the candidate loop of the predictions 42 %
+  (16 candidates per collision from 2.6 predictions, own entries included;
+  2.4 of them pass the contact test and take the sqrt and the division), the
+  calendar tree 11 %, the rest spread over event handling.  What limited the
+  engine was mispredicted branches, not arithmetic: LLVM compiles an ``&``
+  chain into one branch per operand and a select between two event types
+  into a branch, and the signs of velocities, which wall
+  comes first and the direction of a crossing are coin flips.  Written as one
+  ``max(...) < 0`` test, as arithmetic on the direction and as selects of
+  floats, the same arithmetic runs 1.61e6 -> 2.0e6 collisions/s with the same
+  event sequence.  Cost per event still grows with N (about 260 ns at N = 256,
+  310 ns at N = 4000): cache misses on the state rows.  Measured and not kept:
+  cells of 1.06 - 1.5 d (fewer crossings, more candidates and stale events: 2
+  to 14 % slower), sqrt and division for every candidate (20 % slower), an
+  exact sqrt-free contact filter (slower), an 8-ary calendar tree (no change),
+  a tree update without the early exit (25 % slower), FMA contraction, software
+  prefetch of the predictions' rows, huge pages, 32-byte ``ei`` rows and the
+  event type carried in the tree (no change), int32 ``ist`` (4 % slower).
 """
 
 from __future__ import annotations
