@@ -141,6 +141,13 @@ def _wrap(a, n):
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _cell_index(ci, kr, ny, per_y):
+    """Index of cell (column ci, row kr)'s neighbourhood array, ``ist[:, ICELL]``:
+    rows are periodic (kr in [0, ny)) or hashed modulo ny."""
+    return ci * ny + (kr if per_y != 0 else kr % ny)
+
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _nbh_target(ci, kr, slot, nx, ny, per_y):
     """Cell A whose neighbourhood array lists a disk of cell (ci, kr) through
     ``slot`` = 3 (dc + 1) + (dr + 1), A = (ci + dc, kr + dr) wrapped, and the
@@ -596,7 +603,9 @@ def _scan_neighbours(now, x, y, vx, vy, best, fs, fsf, nbc, nbn, c, fpar, gravit
     disks listed for its cell c, if before ``best``: (time, partner) or (best, -1).
     ``gravity`` is a compile-time constant at each call site, so the g = 0 copy
     carries no gravity terms in its candidate loop (measured on the elastic gas:
-    1.51e6 -> 1.54e6 collisions/s)."""
+    1.51e6 -> 1.54e6 collisions/s).  ``fsf`` is ``fs.reshape(fs.size)``, made
+    once by the caller (a reshape per call was slower): a row of a 1-d view is
+    ``NF * j`` with NF a constant, without the 2-d index's stride multiply."""
     d = fpar[P_D]
     g = fpar[P_G]
     h = 0.5 * g
@@ -826,7 +835,7 @@ def assign_cells(fs, ist, nbn, fpar, ipar):
                 kr = ny - 1
         ist[i, ICI] = ci
         ist[i, IKR] = kr
-        ist[i, ICELL] = ci * ny + kr % ny
+        ist[i, ICELL] = _cell_index(ci, kr, ny, per_y)
         for slot in range(9):
             c, _sc = _nbh_target(ci, kr, slot, nx, ny, per_y)
             nbn[c] += 1
@@ -1123,15 +1132,9 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
             ci0 = ist[i, ICI]
             kr0 = ist[i, IKR]
             if wrapx != 0:  # across the periodic edge (rare, so predictable)
-                if wrapx > 0:
-                    fs[i, FX] -= L
-                else:
-                    fs[i, FX] += L
+                fs[i, FX] -= wrapx * L
             if wrapy != 0:
-                if wrapy > 0:
-                    fs[i, FY] -= H
-                else:
-                    fs[i, FY] += H
+                fs[i, FY] -= wrapy * H
             if small_grid:
                 _nbh_remove(nbc, nbn, epos, i, ci0, kr0, nx, ny, per_y)
                 _nbh_insert(nbc, nbn, epos, i, ci1, kr1, nx, ny, per_y)
@@ -1139,7 +1142,7 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
                 _nbh_move(nbc, nbn, epos, i, ci0, kr0, ci1, kr1, qd, nx, ny, per_y)
             ist[i, ICI] = ci1
             ist[i, IKR] = kr1
-            ist[i, ICELL] = ci1 * ny + (kr1 if per_y != 0 else kr1 % ny)
+            ist[i, ICELL] = _cell_index(ci1, kr1, ny, per_y)
             stats[S_EVENTS] += 1
             stats[S_CELL] += 1
         # ---- single prediction site (inlined); both predictions before the
