@@ -58,6 +58,23 @@ def _quantile(v, n, q):
     return s[k0] + (k - k0) * (s[k1] - s[k0])
 
 
+@njit(cache=True, inline="always")
+def _solve_sym3(m00, m01, m02, m11, m12, m22, g0, g1, g2, tiny):
+    """Solve M x = g for the symmetric 3x3 M by its adjugate (Cramer's rule):
+    (x0, x1, x2, True), or (0, 0, 0, False) when |det M| < ``tiny``."""
+    c00 = m11 * m22 - m12 * m12
+    c01 = m02 * m12 - m01 * m22
+    c02 = m01 * m12 - m02 * m11
+    det = m00 * c00 + m01 * c01 + m02 * c02
+    if abs(det) < tiny:
+        return 0.0, 0.0, 0.0, False
+    c11 = m00 * m22 - m02 * m02
+    c12 = m01 * m02 - m00 * m12
+    c22 = m00 * m11 - m01 * m01
+    return ((c00 * g0 + c01 * g1 + c02 * g2) / det, (c01 * g0 + c11 * g1 + c12 * g2) / det,
+            (c02 * g0 + c12 * g1 + c22 * g2) / det, True)
+
+
 @njit(cache=True)
 def _fit_circle(px, py, keep, a, b, r, n_steps):
     """Gauss–Newton steps of the geometric circle fit on the kept points; returns (a, b, r, ok)."""
@@ -84,23 +101,10 @@ def _fit_circle(px, py, keep, a, b, r, n_steps):
             g0 += j0 * res
             g1 += j1 * res
             g2 += j2 * res
-        # solve M delta = -g (3x3 symmetric) by Cramer's rule
-        det = (
-            m00 * (m11 * m22 - m12 * m12)
-            - m01 * (m01 * m22 - m12 * m02)
-            + m02 * (m01 * m12 - m11 * m02)
-        )
-        if abs(det) < 1e-12:
+        # solve M delta = -g (3x3 symmetric)
+        da, db, dr, ok = _solve_sym3(m00, m01, m02, m11, m12, m22, -g0, -g1, -g2, 1e-12)
+        if not ok:
             return a, b, r, False
-        c00 = m11 * m22 - m12 * m12
-        c01 = m02 * m12 - m01 * m22
-        c02 = m01 * m12 - m02 * m11
-        c11 = m00 * m22 - m02 * m02
-        c12 = m01 * m02 - m00 * m12
-        c22 = m00 * m11 - m01 * m01
-        da = -(c00 * g0 + c01 * g1 + c02 * g2) / det
-        db = -(c01 * g0 + c11 * g1 + c12 * g2) / det
-        dr = -(c02 * g0 + c12 * g1 + c22 * g2) / det
         a += da
         b += db
         r += dr
@@ -378,18 +382,9 @@ def _rim_model_fit(u, p, m, ui, w, sg, coef, tab):
     lam = 1e-6 * (a00 + a11 + a22)
     a11 += lam
     a22 += lam
-    c00 = a11 * a22 - a12 * a12
-    c01 = a02 * a12 - a01 * a22
-    c02 = a01 * a12 - a02 * a11
-    c11 = a00 * a22 - a02 * a02
-    c12 = a01 * a02 - a00 * a12
-    c22 = a00 * a11 - a01 * a01
-    det = a00 * c00 + a01 * c01 + a02 * c02
-    if abs(det) < 1e-30:
+    coef[0], coef[1], coef[2], ok = _solve_sym3(a00, a01, a02, a11, a12, a22, g0, g1, g2, 1e-30)
+    if not ok:
         return 1e300
-    coef[0] = (c00 * g0 + c01 * g1 + c02 * g2) / det
-    coef[1] = (c01 * g0 + c11 * g1 + c12 * g2) / det
-    coef[2] = (c02 * g0 + c12 * g1 + c22 * g2) / det
     ss = 0.0
     for q in range(m):
         f1 = _phi((ui + w - u[q]) / sg, tab)
