@@ -22,10 +22,11 @@ venv: $(STAMP)
 # End to end on bundled data: detect a fixture scan, simulate packings matched to
 # its density, compare them; prints the path of the HTML report.
 demo: $(STAMP)
-	$(PY) -m compare.demo_chain --out out/demo
+	$(PY) -m workflows.demo_chain --out out/demo
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/lint-imports
 	$(PY) -m pytest -m "not slow" -n 2 --nbmake tests notebooks/comparison.ipynb
 
 test-slow: $(STAMP)
@@ -46,6 +47,7 @@ validate: $(STAMP)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/lint-imports
 
 clean:
 	rm -rf $(VENV) out .numba_cache .pytest_cache

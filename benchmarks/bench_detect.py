@@ -56,6 +56,7 @@ from scipy.spatial import cKDTree
 from imaging.dense_packing import dense_packing
 from imaging.detect import _stretch_u8, detect_disks
 from imaging.synthetic import ScanStyle, render_scan
+from imaging.truth_match import score_detection
 
 DPI = 600.0
 PX_PER_MM = DPI / 25.4
@@ -70,34 +71,20 @@ def scan(size_px, d, phi, seed, style, shape=None):
 
 
 def score(det: pd.DataFrame, truth: pd.DataFrame, r_exp: float) -> dict:
-    full = truth[~truth.cut]
-    tp = full[["x_px", "y_px"]].to_numpy()
-    dist, idx = cKDTree(det[["x_px", "y_px"]].to_numpy()).query(
-        tp, distance_upper_bound=0.3 * r_exp
-    )
-    hit = np.isfinite(dist)
-    m = det.iloc[idx[hit]]
-    dx = m.x_px.to_numpy() - full.x_px.to_numpy()[hit]
-    dy = m.y_px.to_numpy() - full.y_px.to_numpy()[hit]
-    dr = m.r_px.to_numpy() - full.r_px.to_numpy()[hit]
-    d_all, _ = cKDTree(truth[["x_px", "y_px"]].to_numpy()).query(
-        det[["x_px", "y_px"]].to_numpy(), distance_upper_bound=0.3 * r_exp
-    )
-    false = int((~np.isfinite(d_all) & ~det.edge.to_numpy()).sum())
+    """Figures of one detection against its truth (matches closer than 0.3 r)."""
+    sc = score_detection(det, truth, 0.3 * r_exp)
     out = {
-        "n": len(full),
-        "recall": float(hit.mean()),
-        "false": false / max(len(full), 1),
-        "rmse": float(np.sqrt(np.mean(dx**2 + dy**2))),
-        "rmse_dm": float(np.sqrt(np.var(dx) + np.var(dy))),
-        "offset": float(np.hypot(dx.mean(), dy.mean())),
-        "rbias": float(dr.mean()),
-        "rsd": float(dr.std()),
+        "n": sc["n"],
+        "recall": sc["recall"],
+        "false": sc["false"] / max(sc["n"], 1),
+        "rmse": sc["rmse"],
+        "rmse_dm": sc["rmse_demeaned"],
+        "offset": sc["offset"],
+        "rbias": float(sc["dr"].mean()),
+        "rsd": float(sc["dr"].std()),
     }
-    if "x0_px" in det:
-        dx0 = m.x0_px.to_numpy() - full.x_px.to_numpy()[hit]
-        dy0 = m.y0_px.to_numpy() - full.y_px.to_numpy()[hit]
-        out["rmse0"] = float(np.sqrt(np.mean(dx0**2 + dy0**2)))
+    if "dx0" in sc:
+        out["rmse0"] = float(np.sqrt(np.mean(sc["dx0"] ** 2 + sc["dy0"] ** 2)))
     return out
 
 

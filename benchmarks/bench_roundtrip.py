@@ -4,7 +4,7 @@ Simulated packings of the paper's size (N = 1000 disks of material B, tapped
 twice at ξ = 3 %, paper Fig. 6) are rendered as 600-dpi scans of 4 mm disks
 (~5300 x 1900 px each), detected, matched to the truth, and P(ζ) of the
 detected centres is compared with P(ζ) of the true centres in the same
-measuring region (``compare.roundtrip``). Optionally (``--a4``) also one
+measuring region (``workflows.roundtrip``). Optionally (``--a4``) also one
 scanner-size dense packing (210 x 297 mm, ~3500 disks of 4 mm, paper §4).
 
 Printed figures
@@ -45,10 +45,10 @@ def main(argv=None) -> int:
     # scipy falls back from the exact KS p-value for large samples; harmless here
     warnings.filterwarnings("ignore", message="ks_2samp: Exact calculation unsuccessful")
 
-    from compare import roundtrip as rt
-    from compare.inputs import packing_from_arrays
+    from compare.packing_record import packing_from_arrays
     from compare.voronoi import VoronoiCells
     from granular import tapping
+    from workflows import roundtrip as rt
 
     t0 = time.perf_counter()
     packs = []

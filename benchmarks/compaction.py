@@ -38,7 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
-from granular import ensemble, tapping
+from compare import provenance
+from granular import ensemble, runner, runspec
 from granular.schedule import Schedule
 
 CASES = [("A", 0.03), ("B", 0.03), ("A", 0.007), ("B", 0.007)]
@@ -65,7 +66,7 @@ def _parser():
 
 
 def _spec(n, material, xi, taps, seed, run_index=0):
-    return tapping.RunSpec(n=n, material=tapping.material_params(material),
+    return runspec.RunSpec(n=n, material=material.material_params(material),
                            schedule=Schedule.constant(taps, xi), seed=seed,
                            run_index=run_index, save_every=max(taps, 1))
 
@@ -73,10 +74,10 @@ def _spec(n, material, xi, taps, seed, run_index=0):
 def speed(args):
     print(f"\n== speed: N = {args.n}, material B, xi = 3 %, one core ==")
     t0 = time.perf_counter()
-    tapping.execute(_spec(64, "B", 0.03, 1, args.seed), keep_packings=False)
+    runner.execute(_spec(64, "B", 0.03, 1, args.seed), keep_packings=False)
     print(f"JIT warm-up (N = 64, 1 tap, incl. cache load/compile): "
           f"{time.perf_counter() - t0:.1f} s")
-    res = tapping.execute(_spec(args.n, "B", 0.03, args.speed_taps, args.seed),
+    res = runner.execute(_spec(args.n, "B", 0.03, args.speed_taps, args.seed),
                           keep_packings=False)
     t = res.table
     taps = t[t.tap > 0]
@@ -115,7 +116,7 @@ def scaling(args):
 
 
 def _warm():
-    tapping.execute(_spec(64, "B", 0.03, 1, 0), keep_packings=False)
+    runner.execute(_spec(64, "B", 0.03, 1, 0), keep_packings=False)
 
 
 def compaction(args):
@@ -214,7 +215,7 @@ def _plot(args, tables, mean):
 
 def main(argv=None):
     args = _parser().parse_args(argv)
-    print(f"machine: {os.cpu_count()} CPUs; granular-compaction {tapping.package_version()}")
+    print(f"machine: {os.cpu_count()} CPUs; granular-compaction {provenance.package_version()}")
     if not args.skip_speed:
         speed(args)
     if not args.skip_scaling:

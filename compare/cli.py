@@ -4,7 +4,7 @@ Usage::
 
     compare EXP.disks.csv [...] SIM.gsd [...] [--taps 2,8,...] [--out DIR]
 
-Reads any number of detection tables (``detect`` output, SPEC §8) and
+Reads any number of detection tables (``detect`` output, spec §8) and
 simulated trajectories (``simulate`` output), prints the density and cell
 counts of each packing, computes ζ with the shared Voronoi module, and writes
 into ``--out``: ``report.html`` (self-contained), ``report.json``,
@@ -25,6 +25,11 @@ from pathlib import Path
 import pandas as pd
 
 from compare import config as ccfg
+from compare.inputs import load_packings
+from compare.provenance import package_version
+from compare.regions import parse_region
+from compare.report import build_report
+from compare.trajectory import read_trajectory
 
 EXIT_OK = 0
 EXIT_USAGE = 2
@@ -49,13 +54,9 @@ def _int_list(text: str) -> list[int]:
 
 def _region(text: str) -> tuple[float, float, float, float]:
     try:
-        vals = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        vals = ()
-    if len(vals) != 4 or vals[1] <= vals[0] or vals[3] <= vals[2]:
-        raise argparse.ArgumentTypeError(
-            f"expected x0,x1,y0,y1 in mm with x0 < x1 and y0 < y1, got {text!r}")
-    return vals  # type: ignore[return-value]
+        return parse_region(text, "--region")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).rstrip(".")) from None
 
 
 def _positive_int(text: str) -> int:
@@ -70,8 +71,6 @@ def _positive_int(text: str) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``compare``."""
-    from compare.report import package_version
-
     p = _Parser(
         prog="compare",
         description="Compare scanned (detect) and simulated (simulate) 2D packings by the "
@@ -102,8 +101,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _rho_tables(paths: Sequence[Path]) -> dict[str, pd.DataFrame]:
     """ρ per tap of each trajectory: its ``runNNN.csv`` table, else its frames."""
-    from granular.trajectory import read_trajectory
-
     out = {}
     for p in paths:
         table = p.with_suffix(".csv")
@@ -117,7 +114,7 @@ def _rho_tables(paths: Sequence[Path]) -> dict[str, pd.DataFrame]:
                 tb = None
         if tb is None:
             frames = read_trajectory(p)
-            tb = pd.DataFrame({"tap": [f.tap for f in frames], "rho": [f.rho for f in frames]})
+            tb = pd.DataFrame({"tap": [f.frame for f in frames], "rho": [f.rho for f in frames]})
         if "attempt" in tb.columns:
             tb = tb[tb["attempt"] == tb["attempt"].max()]
         if int((tb["tap"] >= 1).sum()) >= 8:
@@ -138,9 +135,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error(f"{f}: no such file")
     if args.out.exists() and not args.out.is_dir():
         parser.error(f"--out {args.out} exists and is not a directory")
-
-    from compare.inputs import load_packings
-    from compare.report import build_report
 
     try:
         packings = load_packings(args.inputs, args.taps, region=args.region,

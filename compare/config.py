@@ -11,6 +11,32 @@ from __future__ import annotations
 import math
 
 # --------------------------------------------------------------------------
+# Units, measuring regions and close packing (spec §1, §5), both sides
+# --------------------------------------------------------------------------
+#: mm per inch, the definition of the inch: mm = px · 25.4 / dpi (spec §1).
+MM_PER_INCH: float = 25.4
+
+#: Every measuring region keeps this many disk diameters from every boundary
+#: of the packing: walls, the image border, the bed and the free surface
+#: (spec §5; paper §3 measures "away from the walls and the free surface").
+REGION_MARGIN_D: float = 3.0
+
+#: Width, in disk diameters, of the columns (simulation) or strips (scan) over
+#: which the outermost disk is averaged to place the free surface or a packing
+#: front (spec §5). The simulation's columns are rescaled to tile L exactly.
+REGION_STRIP_D: float = 2.0
+
+#: A scan's packing front closer than this many diameters to the image border
+#: is the border itself: the frame cuts the packing there **(ours)**.
+REGION_BORDER_SLACK_D: float = 1.0
+
+#: Hexagonal close packing π/(2√3) = 0.9069, the densest packing of equal
+#: disks (paper §4: ρ_cp ≈ 0.91): no ρ of equal disks exceeds it, so a target,
+#: a measured ρ or a fitted asymptote above it is unphysical.
+HEX_CLOSE_PACKING: float = math.pi / (2.0 * math.sqrt(3.0))
+
+
+# --------------------------------------------------------------------------
 # Shape-factor classes (paper Table 1, SPEC §6)
 # --------------------------------------------------------------------------
 #: Upper edges of classes G1..G7 in ζ = C²/(4πS) (paper Table 1, SPEC §6).
@@ -312,15 +338,12 @@ FIT_RSS_FLOOR_REL = 1e-30
 
 
 # ==========================================================================
-# Experiment vs simulation: compare.inputs, .figures, .report, .cli, .roundtrip
+# Experiment vs simulation: compare.inputs, .figures, .report, .cli
 # ==========================================================================
 
 # ---------------------------------------------------------------------------
 # Inputs (compare.inputs)
 # ---------------------------------------------------------------------------
-#: mm per inch, for px -> mm (SPEC §1: mm = px · 25.4 / dpi).
-MM_PER_INCH: float = 25.4
-
 #: A detection table's x_mm, y_mm, d_mm must equal x_px, y_px, 2 r_px times
 #: 25.4/dpi (the JSON sidecar's dpi) to within this many px, else the table and
 #: its sidecar disagree about the units **(ours)**: ``detect`` writes mm with 4
@@ -344,12 +367,6 @@ SIM_UNIT: str = "L"
 #: Length unit of detection tables (SPEC §8).
 EXP_UNIT: str = "mm"
 
-#: Fallback measuring region of a scan whose JSON sidecar has none: the
-#: bounding box of the non-edge disk centres shrunk by this many diameters
-#: (SPEC §5: "a rectangle inside the packing that keeps ≥ 3 d from the walls,
-#: the image border and the free surface").
-REGION_MARGIN_D: float = 3.0
-
 # ---------------------------------------------------------------------------
 # Statistics shown in the report (compare.report)
 # ---------------------------------------------------------------------------
@@ -367,11 +384,6 @@ N_BOOT_BAND: int = 1000
 BLOCK_SIZE_D: float = 12.0
 #: Seed of every resampling in the report (reproducible reports).
 REPORT_SEED: int = 20110101
-
-#: Hexagonal close packing π/(2√3) = 0.9069, the densest packing of equal
-#: disks (paper §4: ρ_cp ≈ 0.91). A fitted asymptote ρ_∞ above it is
-#: unphysical: the run is too short to fix the asymptote.
-HEX_CLOSE_PACKING: float = 0.9068996821171089
 
 # ---------------------------------------------------------------------------
 # Figures (compare.figures)
@@ -391,18 +403,3 @@ ZETA_PLOT_BIN_WIDTH: float = 0.01
 #: Side of the crop of the detection overlay check, in disk diameters **(ours)**:
 #: 12 d shows ~100 disks, each large enough to judge the fitted circle.
 OVERLAY_CROP_D: float = 12.0
-
-# ---------------------------------------------------------------------------
-# Measurement-chain round trip (compare.roundtrip)
-# ---------------------------------------------------------------------------
-#: Scan resolution of the round trip (paper §4: 600 dpi).
-ROUNDTRIP_DPI: float = 600.0
-#: Disk diameter of the rendered packings, mm (paper §4: 4, 5 and 6 mm
-#: cylinders; 4 mm is the smallest, i.e. the hardest case for the detector).
-ROUNDTRIP_DIAMETER_MM: float = 4.0
-#: A detected centre matches a true one when closer than this many diameters
-#: **(ours)**: neighbours are ≥ 1 d apart, so 0.5 d can never match the wrong disk.
-MATCH_RADIUS_D: float = 0.5
-#: Image margin around the rendered packing, in diameters **(ours)**: room for
-#: the edge flag, so that no disk of the measuring region is cut.
-RENDER_MARGIN_D: float = 1.0

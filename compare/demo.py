@@ -21,22 +21,17 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
 import compare
 from compare.fileio import atomic_path, atomic_write_text
+from compare.plots import plot_voronoi_map, plot_zeta_distribution
+from compare.provenance import package_version
+from compare.regions import measuring_region
 
 DEFAULT_PACKING = Path(__file__).resolve().parents[1] / "fixtures" / "packings" / "polycrystal.csv"
-
-
-def _version() -> str:
-    try:
-        from importlib.metadata import version
-
-        return version("granular-compaction")
-    except Exception:  # not installed (running from a plain checkout)
-        return "unknown"
 
 
 def load_packing(path: str | Path) -> tuple[pd.DataFrame, dict[str, str]]:
@@ -78,7 +73,7 @@ def summary_table(cells: compare.VoronoiCells, rho: float | None) -> str:
         ("mean ζ (valid cells)", f"{np.mean(z):.4f}" if len(z) else "n/a"),
     ]
     if rho is not None:
-        rows.append(("packing fraction ρ (SPEC §5)", f"{rho:.4f}"))
+        rows.append(("packing fraction ρ (spec §5)", f"{rho:.4f}"))
     for label, f in zip(compare.zeta_class_labels(), frac, strict=True):
         rows.append((f"fraction {label}", f"{f:.3f}"))
     width = max(len(k) for k, _ in rows)
@@ -86,11 +81,9 @@ def summary_table(cells: compare.VoronoiCells, rho: float | None) -> str:
 
 
 def _packing_fraction(df: pd.DataFrame, period: float | None) -> tuple[float, tuple] | None:
-    """ρ in the SPEC §5 simulation region, when the packing is x-periodic."""
+    """ρ in the spec §5 simulation region, when the packing is x-periodic."""
     if period is None:
         return None
-    from granular.tapping import measuring_region
-
     pts = df[["x", "y"]].to_numpy()
     d = float(df["d"].median())
     region = measuring_region(pts, d, period)
@@ -119,13 +112,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     period = float(meta["period"]) if "period" in meta else None
     units = meta.get("units", "").split(" ")[0] or ""
     unit_label = "L" if units == "simulation" else units
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from compare.plots import plot_voronoi_map, plot_zeta_distribution
 
     pts = df[["x", "y"]].to_numpy()
     cells = compare.VoronoiCells(pts, period=period)
@@ -159,7 +145,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     table = cells.to_dataframe()
     table.insert(2, "d", df["d"].to_numpy())
     header = [
-        f"# compare.demo, granular-compaction {_version()}",
+        f"# compare.demo, granular-compaction {package_version()}",
         f"# packing: {args.packing.name}",
         f"# period: {period if period is not None else 'none (open)'}",
         f"# probe_radius: {cells.probe_radius:.9g}",

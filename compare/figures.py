@@ -40,7 +40,7 @@ from matplotlib.patches import Patch, Rectangle
 
 from compare import config
 from compare.fileio import atomic_path
-from compare.inputs import Packing
+from compare.packing_record import Packing
 from compare.plots import plot_voronoi_map
 from compare.zeta import zeta_class_labels, zeta_distribution
 
@@ -142,7 +142,7 @@ def class_legend_handles(excluded: bool = True) -> list[Patch]:
 def _check_packing(packing, name: str = "packing") -> Packing:
     if not isinstance(packing, Packing):
         raise ValueError(
-            f"{name} must be a compare.inputs.Packing (read_detection, read_gsd or "
+            f"{name} must be a compare.packing_record.Packing (read_detection, read_gsd or "
             f"packing_from_arrays), got {type(packing).__name__}."
         )
     return packing
@@ -163,7 +163,7 @@ def voronoi_map(
 
     Parameters
     ----------
-    packing : compare.inputs.Packing
+    packing : compare.packing_record.Packing
         A scan (drawn in mm, y pointing down as in the image) or a simulated
         packing (periodic strip [0, L) in units of L, y up, with the fixed bed
         disks drawn in dark grey).

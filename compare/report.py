@@ -1,6 +1,6 @@
 """Self-contained HTML report of an experiment-vs-simulation comparison (issue 6).
 
-:func:`build_report` takes any number of `compare.inputs.Packing` (scans and
+:func:`build_report` takes any number of `compare.packing_record.Packing` (scans and
 simulated packings), groups them (all scans; the simulated packings per
 material), compares every simulated group with the scans -- or, without
 scans, the simulated groups with each other -- and writes into ``out_dir``:
@@ -44,7 +44,8 @@ import pandas as pd
 from compare import config as ccfg
 from compare import stats
 from compare.fileio import atomic_path, atomic_write_text
-from compare.inputs import Packing
+from compare.packing_record import Packing
+from compare.provenance import package_version
 from compare.zeta import zeta_class
 
 __all__ = [
@@ -54,7 +55,6 @@ __all__ = [
     "cell_table",
     "compare_groups",
     "group_packings",
-    "package_version",
 ]
 
 #: The caveat printed next to every pooled-cell p-value (SPEC §7, compare.stats).
@@ -71,16 +71,6 @@ POOLED_CAVEAT = (
 )
 
 
-def package_version() -> str:
-    """Installed version of the ``granular-compaction`` distribution (or "unknown")."""
-    try:
-        from importlib.metadata import version
-
-        return version("granular-compaction")
-    except Exception:  # running from a plain checkout
-        return "unknown"
-
-
 # ---------------------------------------------------------------------------
 # Groups and comparisons
 # ---------------------------------------------------------------------------
@@ -95,7 +85,7 @@ def group_packings(packings: Sequence[Packing]) -> dict[str, list[Packing]]:
     groups: dict[str, list[Packing]] = {}
     for p in packings:
         if not isinstance(p, Packing):
-            raise ValueError(f"expected compare.inputs.Packing, got {type(p).__name__}.")
+            raise ValueError(f"expected compare.packing_record.Packing, got {type(p).__name__}.")
         if p.kind == "exp":
             key = "experiment"
         else:
@@ -481,7 +471,7 @@ def build_report(
         raise ValueError("no packings to report on.")
     for p in packings:
         if not isinstance(p, Packing):
-            raise ValueError(f"expected compare.inputs.Packing, got {type(p).__name__}.")
+            raise ValueError(f"expected compare.packing_record.Packing, got {type(p).__name__}.")
         if p.n_valid == 0:
             raise ValueError(f"{p.label} has no valid Voronoi cell; nothing to compare.")
     out = Path(out_dir)

@@ -41,9 +41,16 @@ import sys
 import time
 from pathlib import Path
 
+from compare.config import HEX_CLOSE_PACKING
 from compare.fileio import atomic_write_text
-from granular import ensemble, tapping
+from compare.provenance import DISTRIBUTION, package_version
+from granular import ensemble, runspec
+from granular.material import material_params
+from granular.runner import TapProgress, execute
+from granular.runspec import RunSpec
+from granular.runstore import OutputConflictError, RunResult, check_output
 from granular.schedule import Schedule
+from granular.tapping import not_reached_hint, not_reached_message
 
 __all__ = ["build_parser", "main"]
 
@@ -86,30 +93,30 @@ def build_parser() -> argparse.ArgumentParser:
     mode.add_argument("--match-density", type=float, metavar="RHO",
                       help="tap at --xi until |rho - RHO| <= --tolerance and save that packing")
     mode.add_argument("--tolerance", type=float,
-                      help=f"match tolerance on rho (default {tapping.DEFAULT_TOLERANCE})")
+                      help=f"match tolerance on rho (default {runspec.DEFAULT_TOLERANCE})")
     mode.add_argument("--max-taps", type=int,
                       help=f"give up matching after this many taps "
-                           f"(default {tapping.DEFAULT_MAX_TAPS})")
+                           f"(default {runspec.DEFAULT_MAX_TAPS})")
     mode.add_argument("--max-attempts", type=int,
                       help="fresh initial states tried when a tap jumps over the tolerance "
-                           f"window (default {tapping.DEFAULT_MAX_ATTEMPTS})")
+                           f"window (default {runspec.DEFAULT_MAX_ATTEMPTS})")
     sysg = p.add_argument_group("system")
     sysg.add_argument("--material", default="B", type=str.upper, choices=["A", "B"],
                       help="A: eps0=0.6, mu=0.4; B: eps0=0.9, mu=0.2 (default B)")
-    sysg.add_argument("--n", type=int, default=tapping.DEFAULT_N,
-                      help=f"number of disks (default {tapping.DEFAULT_N})")
+    sysg.add_argument("--n", type=int, default=runspec.DEFAULT_N,
+                      help=f"number of disks (default {runspec.DEFAULT_N})")
     sysg.add_argument("--seed", type=int, default=0,
                       help="root seed; run i uses SeedSequence(seed).spawn child i (default 0)")
     outg = p.add_argument_group("output")
     outg.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
                       help=f"output directory (default {DEFAULT_OUT})")
-    outg.add_argument("--save-every", type=int, default=tapping.DEFAULT_SAVE_EVERY,
+    outg.add_argument("--save-every", type=int, default=runspec.DEFAULT_SAVE_EVERY,
                       metavar="K",
                       help="save every K-th packing to the GSD file; tap 0, the last tap and "
                            "a matched packing always (default 1)")
     outg.add_argument("--checkpoint-every", type=int, metavar="C",
-                      default=tapping.DEFAULT_CHECKPOINT_EVERY,
-                      help=f"checkpoint every C taps (default {tapping.DEFAULT_CHECKPOINT_EVERY})")
+                      default=runspec.DEFAULT_CHECKPOINT_EVERY,
+                      help=f"checkpoint every C taps (default {runspec.DEFAULT_CHECKPOINT_EVERY})")
     outg.add_argument("--overwrite", action="store_true",
                       help="delete earlier results in DIR instead of resuming/reporting them")
     outg.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -124,11 +131,11 @@ def build_parser() -> argparse.ArgumentParser:
     par.add_argument("--scheduler-file", metavar="FILE",
                      help="use a running Dask scheduler described by this scheduler file")
     p.add_argument("--version", action="version",
-                   version=f"%(prog)s {tapping.package_version()}")
+                   version=f"%(prog)s {package_version()}")
     return p
 
 
-def _validate(p: argparse.ArgumentParser, a: argparse.Namespace) -> tapping.RunSpec:
+def _validate(p: argparse.ArgumentParser, a: argparse.Namespace) -> RunSpec:
     """Check the arguments; return the spec of run 0 (usage errors exit 2)."""
     match = a.match_density is not None
     if a.schedule is not None and (a.taps is not None or a.xi is not None):
@@ -149,7 +156,7 @@ def _validate(p: argparse.ArgumentParser, a: argparse.Namespace) -> tapping.RunS
         v = getattr(a, name)
         if v is not None and v < lo:
             p.error(f"--{name.replace('_', '-')} must be an integer >= {lo}, got {v}")
-    if not 0 <= a.seed <= tapping.SEED_MAX:
+    if not 0 <= a.seed <= runspec.SEED_MAX:
         p.error(f"--seed must be an integer in [0, 2**63 - 1], got {a.seed}")
     if a.xi is not None and not (math.isfinite(a.xi) and 0 < a.xi < 1):
         p.error(f"--xi must be a fraction in (0, 1), e.g. 0.03 for 3 %, got {a.xi}")
@@ -160,23 +167,23 @@ def _validate(p: argparse.ArgumentParser, a: argparse.Namespace) -> tapping.RunS
         p.error(f"--tolerance must be a positive density difference below 1, got {a.tolerance}")
     if a.scheduler_file is not None and not Path(a.scheduler_file).is_file():
         p.error(f"--scheduler-file {a.scheduler_file} does not exist")
-    xi = tapping.DEFAULT_XI if a.xi is None else a.xi
-    common = dict(n=a.n, material=tapping.material_params(a.material), seed=a.seed,
+    xi = runspec.DEFAULT_XI if a.xi is None else a.xi
+    common = dict(n=a.n, material=material_params(a.material), seed=a.seed,
                   save_every=a.save_every)
     try:
         if match:
-            return tapping.RunSpec(
+            return RunSpec(
                 target=a.match_density, xi=xi,
-                tolerance=tapping.DEFAULT_TOLERANCE if a.tolerance is None else a.tolerance,
-                max_taps=tapping.DEFAULT_MAX_TAPS if a.max_taps is None else a.max_taps,
-                max_attempts=(tapping.DEFAULT_MAX_ATTEMPTS if a.max_attempts is None
+                tolerance=runspec.DEFAULT_TOLERANCE if a.tolerance is None else a.tolerance,
+                max_taps=runspec.DEFAULT_MAX_TAPS if a.max_taps is None else a.max_taps,
+                max_attempts=(runspec.DEFAULT_MAX_ATTEMPTS if a.max_attempts is None
                               else a.max_attempts),
                 **common)
         if a.schedule is not None:
             schedule = Schedule.parse(a.schedule)
         else:
             schedule = Schedule.constant(DEFAULT_TAPS if a.taps is None else a.taps, xi)
-        return tapping.RunSpec(schedule=schedule, **common)
+        return RunSpec(schedule=schedule, **common)
     except ValueError as exc:
         p.error(f"--schedule: {exc}" if a.schedule is not None else str(exc))
     raise AssertionError("unreachable")  # pragma: no cover
@@ -191,7 +198,7 @@ def _overwrite(out: Path) -> None:
                 shutil.rmtree(f)
 
 
-def _describe(spec: tapping.RunSpec, res: tapping.RunResult, out: Path) -> str:
+def _describe(spec: RunSpec, res: RunResult, out: Path) -> str:
     t = res.table
     gsd = out / res.files.get("trajectory", f"run{spec.run_index:03d}.gsd")
     note = " (finished earlier; loaded)" if res.from_files else (
@@ -203,7 +210,7 @@ def _describe(spec: tapping.RunSpec, res: tapping.RunResult, out: Path) -> str:
             return (f"{head}matched rho = {m['rho']:.4f} at tap {m['tap']} of attempt "
                     f"{m['attempt']} (target {spec.target} ± {spec.tolerance}); the packing is "
                     f"the last frame of {gsd}")
-        return head + tapping.not_reached_message(spec, res)
+        return head + not_reached_message(spec, res)
     return (f"{head}{int(t['tap'].iloc[-1])} taps, rho {t['rho'].iloc[0]:.4f} -> "
             f"{t['rho'].iloc[-1]:.4f}, {int(t['events'].sum())} events, "
             f"{t['seconds'].sum():.1f} s; {gsd}")
@@ -222,13 +229,13 @@ def main(argv: list[str] | None = None) -> int:
         _overwrite(out)
     try:
         for s in specs:
-            tapping.check_output(s, out)
-    except tapping.OutputConflictError as exc:
+            check_output(s, out)
+    except OutputConflictError as exc:
         p.error(f"{exc.reason}; pass --overwrite to replace it or choose another --out")
     except ValueError as exc:  # unreadable checkpoint
         p.error(f"{exc} Pass --overwrite to start afresh")
-    if spec0.mode == "match" and spec0.target > tapping.CLOSE_PACKING:
-        print(f"simulate: warning: {tapping.not_reached_hint(spec0, None)}; tapping anyway "
+    if spec0.mode == "match" and spec0.target > HEX_CLOSE_PACKING:
+        print(f"simulate: warning: {not_reached_hint(spec0, None)}; tapping anyway "
               f"up to --max-taps {spec0.max_taps}.", file=sys.stderr)
     external = bool(a.scheduler_address or a.scheduler_file
                     or os.environ.get(ensemble.SCHEDULER_ENV))
@@ -241,9 +248,9 @@ def main(argv: list[str] | None = None) -> int:
             checkpoint_every=a.checkpoint_every, progress=not a.no_progress,
             keep_packings=False)
     else:
-        bar = None if a.no_progress else tapping.TapProgress(spec0.total_taps, desc="run 0")
+        bar = None if a.no_progress else TapProgress(spec0.total_taps, desc="run 0")
         try:
-            results = [tapping.execute(spec0, out, checkpoint_every=a.checkpoint_every,
+            results = [execute(spec0, out, checkpoint_every=a.checkpoint_every,
                                        progress=bar, keep_packings=False)]
         finally:
             if bar is not None:
@@ -251,8 +258,8 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - t0
     summary = {
         "command": ["simulate", *(sys.argv[1:] if argv is None else argv)],
-        "package": tapping.DISTRIBUTION,
-        "version": tapping.package_version(),
+        "package": DISTRIBUTION,
+        "version": package_version(),
         "params": {k: v for k, v in spec0.params().items() if k != "run_index"},
         "runs": a.runs,
         "seeds": [r.seeds for r in results],

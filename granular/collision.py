@@ -29,19 +29,9 @@ from numba import njit
 
 from granular import config
 from granular.arguments import as_real
-from granular.material import Material
+from granular.material import Material, _restitution
 
 __all__ = ["pair_collision", "wall_collision"]
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _restitution(v, eps0, v0):
-    """ε(v) of Eq. (A4); ``v0 <= 0`` encodes constant restitution ε0."""
-    if v0 <= 0.0:
-        return eps0
-    if v <= v0:
-        return 1.0 - (1.0 - eps0) * (v / v0) ** 0.2
-    return eps0 * (v / v0) ** -0.25
 
 
 @njit(cache=True, inline="always", error_model="numpy")

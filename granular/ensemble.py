@@ -1,7 +1,7 @@
 """Independent tapping runs in parallel through Dask.
 
 The paper averages 20–80 independent runs of 3000–5000 taps. Each run is one
-Dask task (:func:`granular.tapping.execute`), so the same code runs on
+Dask task (:func:`granular.runner.execute`), so the same code runs on
 
 - a :class:`distributed.LocalCluster` on this machine (default;
   ``workers`` processes with one thread each -- the Numba kernels hold the
@@ -14,7 +14,7 @@ Dask task (:func:`granular.tapping.execute`), so the same code runs on
   own ``runNNN.*`` files and checkpoints there).
 
 Seeds: run ``i`` uses child ``i`` of ``numpy.random.SeedSequence(seed).spawn``
-(:func:`granular.tapping.run_seeds`), so results do not depend on how many
+(:func:`granular.runspec.run_seeds`), so results do not depend on how many
 runs there are, on the number of workers or on the order the tasks run in:
 an ensemble gives exactly the runs a serial loop gives.
 
@@ -33,7 +33,12 @@ from collections.abc import Iterator, Sequence
 from dataclasses import replace
 from pathlib import Path
 
-from granular.tapping import DEFAULT_CHECKPOINT_EVERY, RunResult, RunSpec, execute
+from distributed import Client, LocalCluster, Queue
+from tqdm.auto import tqdm
+
+from granular.runner import execute
+from granular.runspec import DEFAULT_CHECKPOINT_EVERY, RunSpec
+from granular.runstore import RunResult
 
 __all__ = ["connect", "ensemble_specs", "run_ensemble"]
 
@@ -78,8 +83,6 @@ def connect(
     ------
     distributed.Client
     """
-    from distributed import Client, LocalCluster
-
     if scheduler_address and scheduler_file:
         raise ValueError("give either a scheduler address or a scheduler file, not both.")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
@@ -106,8 +109,6 @@ def _task(spec: RunSpec, out, checkpoint_every: int, queue_name: str | None,
     """One run on a worker; posts throttled progress to the named queue."""
     callback = None
     if queue_name is not None:
-        from distributed import Queue
-
         queue = Queue(queue_name)
         last = [0.0]
 
@@ -177,9 +178,6 @@ def run_ensemble(
 
 
 def _run_on(client, specs, out, checkpoint_every, progress, keep_packings):
-    from distributed import Queue
-    from tqdm.auto import tqdm
-
     qname = f"granular-progress-{uuid.uuid4().hex}" if progress else None
     queue = Queue(qname, client=client) if progress else None
     futures = [

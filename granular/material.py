@@ -9,11 +9,37 @@ constant restitution ε = ε0 (used by the validation runs).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+
+from numba import njit
 
 from granular import config
 
-__all__ = ["MATERIAL_A", "MATERIAL_B", "Material"]
+__all__ = [
+    "MATERIAL_A",
+    "MATERIAL_B",
+    "MATERIAL_FIELDS",
+    "PRESETS",
+    "Material",
+    "material_from_params",
+    "material_params",
+    "preset_name",
+]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _restitution(v, eps0, v0):
+    """ε(v) of Eq. (A4); ``v0 <= 0`` encodes constant restitution ε0.
+
+    ε = 1 − (1 − ε0)(v/v0)^(1/5) for v ≤ v0 and ε0 (v/v0)^(−1/4) above (paper
+    Eq. A4, spec §3); the two exponents are part of the law, not parameters.
+    """
+    if v0 <= 0.0:
+        return eps0
+    if v <= v0:
+        return 1.0 - (1.0 - eps0) * (v / v0) ** 0.2
+    return eps0 * (v / v0) ** -0.25
 
 
 @dataclass(frozen=True)
@@ -90,8 +116,6 @@ class Material:
         """
         if not (math.isfinite(v) and v >= 0.0):
             raise ValueError(f"impact speed v={v!r} must be finite and >= 0.")
-        from granular.collision import _restitution
-
         return float(_restitution(float(v), self.eps0, self.v0_kernel))
 
     def as_dict(self) -> dict:
@@ -104,3 +128,69 @@ class Material:
 MATERIAL_A = Material(eps0=config.MATERIAL_A_EPS0, mu=config.MATERIAL_A_MU)
 #: Material B, stainless-steel-like: ε0 = 0.9, μ = 0.2 (SPEC §2, paper §2).
 MATERIAL_B = Material(eps0=config.MATERIAL_B_EPS0, mu=config.MATERIAL_B_MU)
+
+#: The presets by name (spec §2).
+PRESETS = {"A": MATERIAL_A, "B": MATERIAL_B}
+#: Fields of a material, in the order of :class:`Material` and of the GSD log.
+MATERIAL_FIELDS = ("eps0", "mu", "beta0", "v0", "q")
+
+
+def _as_float(v):
+    return None if v is None else float(v)
+
+
+def preset_name(values: Mapping) -> str | None:
+    """``"A"`` or ``"B"`` when ``values`` (the :data:`MATERIAL_FIELDS`) are a preset's, else None.
+
+    The one rule that names a material: every field must equal the preset's.
+    """
+    for key, preset in PRESETS.items():
+        if all(_as_float(values[k]) == _as_float(getattr(preset, k)) for k in MATERIAL_FIELDS):
+            return key
+    return None
+
+
+def material_params(material) -> dict:
+    """Material as a JSON-friendly dict ``{name, eps0, mu, beta0, v0, q}``.
+
+    Parameters
+    ----------
+    material : Material, "A", "B" or mapping
+        An engine material, a preset name (spec §2), or a mapping with the
+        fields of :class:`Material` (``name`` optional).
+
+    Returns
+    -------
+    dict
+        ``name`` is ``"A"``/``"B"`` when the values are those of a preset
+        (:func:`preset_name`), else the given name or ``"custom"``.
+    """
+    name = None
+    if isinstance(material, str):
+        key = material.strip().upper()
+        if key not in PRESETS:
+            raise ValueError(f"material must be 'A' or 'B' (spec §2), got {material!r}.")
+        name, material = key, PRESETS[key]
+    if isinstance(material, Mapping):
+        missing = [k for k in MATERIAL_FIELDS if k not in material]
+        if missing:
+            raise ValueError(f"material mapping lacks {missing}; expected {MATERIAL_FIELDS}.")
+        vals = {k: material[k] for k in MATERIAL_FIELDS}
+        name = material.get("name", name)
+    else:
+        try:
+            vals = {k: getattr(material, k) for k in MATERIAL_FIELDS}
+        except AttributeError:
+            raise ValueError(
+                f"material must be a granular.Material, 'A', 'B' or a mapping, got {material!r}."
+            ) from None
+    vals = {k: _as_float(v) for k, v in vals.items()}
+    Material(**vals)  # validates (raises ValueError on bad values)
+    if name is None:
+        name = preset_name(vals)
+    return {"name": name or "custom", **vals}
+
+
+def material_from_params(params: Mapping) -> Material:
+    """The :class:`Material` of a :func:`material_params` dict."""
+    return Material(**{k: params[k] for k in MATERIAL_FIELDS})

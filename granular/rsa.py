@@ -1,6 +1,6 @@
 """Random sequential addition of non-overlapping disks in a strip periodic in x.
 
-Shared by the official initial state (:func:`granular.tapping.initial_positions`,
+Shared by the official initial state (:func:`granular.initial_state.initial_positions`,
 SPEC §2) and the loose starts of tests and benchmarks.
 """
 

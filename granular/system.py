@@ -63,7 +63,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -137,8 +137,6 @@ class RunSummary:
 
     def as_dict(self) -> dict:
         """The summary as a plain (JSON-serialisable) dict."""
-        from dataclasses import asdict
-
         return asdict(self)
 
 

@@ -24,14 +24,18 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from tqdm import tqdm
+
+from compare.regions import parse_region
 from imaging import config
+from imaging.detect import read_scan
+from imaging.measure import measure_scan, summary_line, write_outputs
+from imaging.units import check_dpi
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 
 def _dpi(text: str) -> float:
-    from imaging.units import check_dpi
-
     try:
         return check_dpi(text)
     except ValueError as e:
@@ -50,10 +54,8 @@ def _diameter(text: str) -> float:
 
 
 def _region(text: str):
-    from imaging.region import parse_region_mm
-
     try:
-        return parse_region_mm(text)
+        return parse_region(text, "--region")
     except ValueError as e:
         raise argparse.ArgumentTypeError(str(e)) from None
 
@@ -127,11 +129,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return EXIT_USAGE
-
-    from tqdm import tqdm
-
-    from imaging.detect import read_scan
-    from imaging.measure import measure_scan, summary_line, write_outputs
 
     failed = 0
     for path, stem in tqdm(

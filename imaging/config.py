@@ -11,14 +11,12 @@ from __future__ import annotations
 # --------------------------------------------------------------------------
 # Units (SPEC §1)
 # --------------------------------------------------------------------------
-MM_PER_INCH = 25.4  # definition of the inch; mm = px * 25.4 / dpi (SPEC §1)
 DEFAULT_DPI = 600.0  # the experiment's scanner setting (paper §4: 600 x 600 dpi)
 DPI_RANGE = (50.0, 4800.0)  # flatbed scanners offer 50-4800 dpi; outside this the value is a typo
 
 # --------------------------------------------------------------------------
 # The experiment (paper §4, issue 3)
 # --------------------------------------------------------------------------
-NOMINAL_DIAMETERS_MM = (4.0, 5.0, 6.0)  # cylinder diameters used in the paper
 DIAMETER_TOLERANCE_MM = 0.05  # manufacturing tolerance of the cylinders (paper §4: ±0.05 mm)
 DIAMETER_RANGE_MM = (0.5, 50.0)  # a --diameter-mm outside this is certainly a unit error
 # Window searched when the diameter is not given: covers 4-6 mm with margin.
@@ -139,9 +137,8 @@ MIN_CONTRAST_FRACTION = 0.04
 # Edge flag and measuring region (SPEC §5, §8)
 # --------------------------------------------------------------------------
 EDGE_MARGIN_PX = 2.0  # a disk whose rim comes closer than this to the border is `edge` (ours)
-REGION_MARGIN_D = 3.0  # SPEC §5: keep ≥ 3 d from walls, image border and free surface
-REGION_STRIP_D = 2.0  # SPEC §5: free surface = mean over columns of width 2 d of the extreme disk
-REGION_BORDER_SLACK_D = 1.0  # a packing front within 1 d of the border is the border (ours)
+# The measuring region's margins and strips are shared with the simulation:
+# compare.config.REGION_MARGIN_D, REGION_STRIP_D, REGION_BORDER_SLACK_D (spec §5).
 
 # --------------------------------------------------------------------------
 # Overlay

@@ -86,10 +86,13 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
+from compare.config import MM_PER_INCH
+from compare.detection_table import DETECTION_COLUMNS
 from imaging import config
 from imaging._pairs import drop_later_of_pairs
 from imaging._refine_kernel import OK, PHI_TABLE, measure_rims, refine_circles
 from imaging.units import check_dpi
+from imaging.units import px_per_mm as px_per_mm_at
 
 __all__ = [
     "DetectorParams",
@@ -101,7 +104,6 @@ __all__ = [
 ]
 
 _N_THREADS = max(1, min(4, os.cpu_count() or 1))  # refinement threads (the kernel releases the GIL)
-COLUMNS = ["x_px", "y_px", "r_px", "x_mm", "y_mm", "d_mm", "score", "edge"]
 
 
 @dataclass(frozen=True)
@@ -272,7 +274,7 @@ def detect_disks(
         raise ValueError(f"polarity must be 'auto', 'bright' or 'dark', got {polarity!r}.")
     if not (isinstance(tile_px, (int, np.integer)) and tile_px >= 256):
         raise ValueError(f"tile_px must be an integer ≥ 256 px, got {tile_px!r}.")
-    px_per_mm = dpi / config.MM_PER_INCH
+    px_per_mm = px_per_mm_at(dpi)
     if min(img.shape) < config.MIN_IMAGE_SIDE_PX:
         raise ValueError(
             f"image of {img.shape[1]} x {img.shape[0]} px is too small; each side must be "
@@ -307,7 +309,7 @@ def detect_disks(
     df["x_mm"] = df["x_px"] / px_per_mm
     df["y_mm"] = df["y_px"] / px_per_mm
     df["d_mm"] = 2.0 * df["r_px"] / px_per_mm
-    df = df[COLUMNS + (["x0_px", "y0_px", "r0_px"] if first_pass else [])]
+    df = df[list(DETECTION_COLUMNS) + (["x0_px", "y0_px", "r0_px"] if first_pass else [])]
     df.attrs["params"] = params.__dict__.copy()
     df.attrs["rejected"] = int(n_rejected)
     return df
@@ -348,7 +350,7 @@ def estimate_diameter(image: np.ndarray, dpi: float = config.DEFAULT_DPI) -> flo
     """
     img = as_grey(image)
     dpi = check_dpi(dpi)
-    px_per_mm = dpi / config.MM_PER_INCH
+    px_per_mm = px_per_mm_at(dpi)
     lo_mm, hi_mm = config.ESTIMATE_DIAMETER_WINDOW_MM
     fail = (
         f"could not estimate the disk diameter at {dpi:g} dpi (no packing of {lo_mm}-{hi_mm} mm "
@@ -405,7 +407,7 @@ def _check_diameter(diameter_mm, dpi: float) -> float:
         raise ValueError(f"diameter_mm must be a length in mm, got {diameter_mm!r}.") from None
     if not (np.isfinite(value) and lo <= value <= hi):
         raise ValueError(f"diameter_mm must lie in [{lo:g}, {hi:g}] mm, got {diameter_mm!r}.")
-    d_px = value * dpi / config.MM_PER_INCH
+    d_px = value * dpi / MM_PER_INCH
     if d_px < config.MIN_DIAMETER_PX:
         raise ValueError(
             f"{value:g} mm at {dpi:g} dpi is {d_px:.1f} px across; the detector needs disks of "

@@ -7,30 +7,22 @@ import json
 import os
 import time
 from collections.abc import Sequence
-from importlib import metadata
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pandas as pd
 
+from compare import config as ccfg
+from compare.detection_table import detection_paths
 from compare.fileio import atomic_path
+from compare.provenance import DISTRIBUTION, package_version
+from compare.regions import default_scan_region, scan_packing_fraction
 from imaging import config
 from imaging.detect import as_grey, detect_disks, file_dpi, read_scan
 from imaging.overlay import draw_overlay
-from imaging.region import default_region, region_packing_fraction
 
-__all__ = ["measure_scan", "package_version", "summary_line", "write_outputs"]
-
-DISTRIBUTION = "granular-compaction"
-
-
-def package_version() -> str:
-    """Installed version of the distribution (``"unknown"`` when not installed)."""
-    try:
-        return metadata.version(DISTRIBUTION)
-    except metadata.PackageNotFoundError:  # pragma: no cover - running from a bare checkout
-        return "unknown"
+__all__ = ["measure_scan", "summary_line", "write_outputs"]
 
 
 def measure_scan(
@@ -57,7 +49,7 @@ def measure_scan(
     region_mm : (x0, x1, y0, y1), optional
         Measuring region in mm (image coordinates, mm = px · 25.4 / dpi).
         Default: derived from the detected disks, ≥ 3 d from walls, border and
-        free surface (:func:`imaging.region.default_region`).
+        free surface (:func:`compare.regions.default_scan_region`).
     source : path, optional
         The file an ``image`` array was read from (for its dpi and the JSON);
         implied when ``image`` is a path.
@@ -90,10 +82,10 @@ def measure_scan(
     disks = detect_disks(image, dpi=dpi, diameter_mm=diameter_mm, **detect_kwargs)
     params = dict(disks.attrs["params"])
     rows, cols = image.shape[:2]
-    px_per_mm = params["dpi"] / config.MM_PER_INCH
+    px_per_mm = params["dpi"] / ccfg.MM_PER_INCH
     d_px = params["diameter_mm"] * px_per_mm
     if region_mm is None:
-        region_px = default_region(disks, (rows, cols), d_px)
+        region_px = default_scan_region(disks, (rows, cols), d_px)
         region_source = "default"
     else:
         x0, x1, y0, y1 = (float(v) for v in region_mm)
@@ -109,11 +101,11 @@ def measure_scan(
     rho = rho_nominal = None
     n_in = 0
     if region_px is not None:
-        rho = region_packing_fraction(disks, region_px)
+        rho = scan_packing_fraction(disks, region_px)
         if params["diameter_source"] == "given":
             # every disk at the nominal diameter: free of the detected radii's
             # bias (a darker chamfer shrinks the visible face, see imaging.detect)
-            rho_nominal = region_packing_fraction(disks.assign(r_px=0.5 * d_px), region_px)
+            rho_nominal = scan_packing_fraction(disks.assign(r_px=0.5 * d_px), region_px)
         x0, x1, y0, y1 = region_px
         n_in = int(
             (
@@ -179,12 +171,7 @@ def write_outputs(
     dict
         ``{"csv": path, "json": path, "overlay": path}``.
     """
-    out_dir = Path(out_dir)
-    paths = {
-        "csv": out_dir / f"{stem}.disks.csv",
-        "json": out_dir / f"{stem}.json",
-        "overlay": out_dir / f"{stem}.overlay.png",
-    }
+    paths = detection_paths(out_dir, stem)
     caption = _caption(disks, info)
     region = None if info["region"] is None else info["region"]["px"]
     overlay = draw_overlay(as_grey(image), disks, region, caption)
@@ -229,10 +216,17 @@ def _caption(disks: pd.DataFrame, info: dict) -> str:
     )
 
 
+#: The shared constants that decide a scan's measuring region (spec §5),
+#: recorded in every sidecar beside the detector's own.
+_REGION_CONSTANTS = ("MM_PER_INCH", "REGION_MARGIN_D", "REGION_STRIP_D", "REGION_BORDER_SLACK_D")
+
+
 def _config_snapshot() -> dict:
-    return {
+    snap = {
         k: getattr(config, k) for k in dir(config) if k.isupper() and not k.startswith("SYNTH_")
     }
+    snap.update({k: getattr(ccfg, k) for k in _REGION_CONSTANTS})
+    return dict(sorted(snap.items()))
 
 
 def _json_default(o):

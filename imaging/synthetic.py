@@ -50,6 +50,7 @@ import pandas as pd
 from imaging import config
 from imaging._render_kernel import paint_blobs, paint_disks, paint_polyline
 from imaging.units import check_dpi
+from imaging.units import px_per_mm as px_per_mm_at
 
 __all__ = ["ScanStyle", "render_scan"]
 
@@ -167,7 +168,7 @@ def render_scan(
         raise ValueError(f"walls keys must be among {_WALL_SIDES}, got {sorted(bad)}.")
 
     rng = np.random.default_rng(seed)
-    px_per_mm = dpi / config.MM_PER_INCH
+    px_per_mm = px_per_mm_at(dpi)
     x = (xyd[:, 0] - origin_mm[0]) * px_per_mm
     y = (xyd[:, 1] - origin_mm[1]) * px_per_mm
     r = 0.5 * xyd[:, 2] * px_per_mm

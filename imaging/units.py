@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from compare.config import MM_PER_INCH
 from imaging import config
 
 __all__ = ["check_dpi", "px_per_mm"]
@@ -26,4 +27,4 @@ def check_dpi(dpi) -> float:
 
 def px_per_mm(dpi: float) -> float:
     """Pixels per millimetre at ``dpi`` dots per inch (1 inch = 25.4 mm)."""
-    return float(dpi) / config.MM_PER_INCH
+    return float(dpi) / MM_PER_INCH

@@ -12,7 +12,9 @@ from _compare_data import detected_scan, small_run
 
 import compare
 from compare import cli
-from compare.inputs import load_packings, read_detection, read_gsd
+from compare.detection_table import read_detection
+from compare.inputs import load_packings
+from compare.trajectory import read_gsd
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 from distributed import Client, LocalCluster
 
-from granular import cli, ensemble, tapping
+from granular import cli, ensemble, material, runner, runspec
 from granular.schedule import Schedule
 
 N = 500  # deep enough for the SPEC §5 measuring region
@@ -25,8 +25,8 @@ def cluster():
 
 
 def _spec(**kw):
-    return tapping.RunSpec(n=N, schedule=Schedule.constant(2, 0.03),
-                           material=tapping.material_params("B"), seed=4, **kw)
+    return runspec.RunSpec(n=N, schedule=Schedule.constant(2, 0.03),
+                           material=material.material_params("B"), seed=4, **kw)
 
 
 def test_ensemble_specs_and_validation():
@@ -44,7 +44,7 @@ def test_two_workers_give_the_serial_results(cluster, tmp_path):
     with Client(cluster) as client:
         assert len(client.scheduler_info()["workers"]) == 2
         par = ensemble.run_ensemble(specs, tmp_path / "ens", client=client, progress=True)
-    ser = [tapping.execute(s) for s in specs]
+    ser = [runner.execute(s) for s in specs]
     for p, s in zip(par, ser, strict=True):
         pd.testing.assert_frame_equal(p.table.drop(columns="seconds"),
                                       s.table.drop(columns="seconds"))
@@ -69,7 +69,7 @@ def test_cli_runs_on_an_existing_scheduler(cluster, tmp_path, capsys):
     assert [ln.split(":")[0] for ln in lines] == ["run 0", "run 1"]
     summary = json.loads((out / "simulate.json").read_text())
     assert summary["runs"] == 2 and [r["run_index"] for r in summary["results"]] == [0, 1]
-    ser = tapping.execute(_spec(run_index=1))
+    ser = runner.execute(_spec(run_index=1))
     table = pd.read_csv(out / "run001.csv")
     np.testing.assert_array_equal(table["rho"], ser.table["rho"])
 

@@ -10,7 +10,7 @@ from _compare_data import SMALL_N, SMALL_PERIOD
 from matplotlib.collections import EllipseCollection, PolyCollection
 
 from compare import figures
-from compare.inputs import packing_from_arrays
+from compare.packing_record import packing_from_arrays
 
 
 @pytest.fixture(scope="module")

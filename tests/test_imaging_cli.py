@@ -13,9 +13,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from compare.inputs import read_detection
+from compare.detection_table import DETECTION_COLUMNS, read_detection
 from imaging import cli
-from imaging.detect import COLUMNS
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "scans"
 
@@ -41,7 +40,7 @@ def test_outputs_for_each_scan(tmp_path, capsys):
     assert "a.png:" in stdout and "disks" in stdout and "ρ = 0.8" in stdout
     assert sorted(p.name for p in out.iterdir()) == ["a.disks.csv", "a.json", "a.overlay.png"]
     df = pd.read_csv(out / "a.disks.csv")
-    assert list(df.columns) == COLUMNS
+    assert list(df.columns) == list(DETECTION_COLUMNS)
     assert df.edge.dtype == bool and len(df) > 400
     meta = json.loads((out / "a.json").read_text())
     for key in ("dpi", "image", "detector", "version", "region", "packing_fraction", "counts"):

@@ -1,4 +1,4 @@
-"""Disk detection (imaging.detect, imaging.region) against exact synthetic truth."""
+"""Disk detection (imaging.detect, compare.regions) against exact synthetic truth."""
 
 from __future__ import annotations
 
@@ -12,12 +12,14 @@ import pandas as pd
 import pytest
 from scipy.spatial import cKDTree
 
+from compare.detection_table import DETECTION_COLUMNS
 from compare.packing import packing_fraction
+from compare.regions import default_scan_region, parse_region, scan_packing_fraction
 from imaging import config
 from imaging.dense_packing import dense_packing
-from imaging.detect import COLUMNS, detect_disks, estimate_diameter, locate_file, read_scan
-from imaging.region import default_region, parse_region_mm, region_packing_fraction
+from imaging.detect import detect_disks, estimate_diameter, locate_file, read_scan
 from imaging.synthetic import ScanStyle, render_scan
+from imaging.truth_match import score_detection
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "scans"
 MANIFEST = json.loads((FIXTURES / "manifest.json").read_text())
@@ -25,31 +27,7 @@ MANIFEST = json.loads((FIXTURES / "manifest.json").read_text())
 
 def match(det: pd.DataFrame, truth: pd.DataFrame):
     """Recall, false detections, errors (px) of `det` against the non-cut truth disks."""
-    r = float(truth.r_px.median())
-    full = truth[~truth.cut]
-    tree = cKDTree(det[["x_px", "y_px"]].to_numpy())
-    dist, idx = tree.query(full[["x_px", "y_px"]].to_numpy(), distance_upper_bound=0.3 * r)
-    hit = np.isfinite(dist)
-    m = det.iloc[idx[hit]]
-    dx = m.x_px.to_numpy() - full.x_px.to_numpy()[hit]
-    dy = m.y_px.to_numpy() - full.y_px.to_numpy()[hit]
-    dr = m.r_px.to_numpy() - full.r_px.to_numpy()[hit]
-    d_all, _ = cKDTree(truth[["x_px", "y_px"]].to_numpy()).query(
-        det[["x_px", "y_px"]].to_numpy(), distance_upper_bound=0.3 * r
-    )
-    false = int((~np.isfinite(d_all) & ~det.edge.to_numpy()).sum())
-    if not hit.any():
-        return dict(recall=0.0, false=false, n=len(full))
-    return dict(
-        recall=hit.mean(),
-        false=false,
-        n=len(full),
-        dx=dx,
-        dy=dy,
-        dr=dr,
-        rmse=np.sqrt(np.mean(dx**2 + dy**2)),
-        rmse_demeaned=np.sqrt(np.var(dx) + np.var(dy)),
-    )
+    return score_detection(det, truth, 0.3 * float(truth.r_px.median()))
 
 
 def fixture(stem):
@@ -71,7 +49,7 @@ def demo():
 def test_fixture_recall_false_and_accuracy(stem):
     path, truth, e = fixture(stem)
     det = locate_file(path, dpi=e["dpi"], diameter_mm=e["diameter_mm"])
-    assert list(det.columns) == COLUMNS
+    assert list(det.columns) == list(DETECTION_COLUMNS)
     m = match(det, truth)
     assert m["recall"] >= 0.995 and m["false"] == 0, m
     # benchmark targets 0.05 px and 0.1 px, a little looser on these few disks:
@@ -79,7 +57,7 @@ def test_fixture_recall_false_and_accuracy(stem):
     # (which lies 2.4-4.7 px inside at 600 dpi)
     assert m["rmse"] <= 0.06, m
     assert abs(m["dr"].mean()) <= 0.12, m
-    assert np.all(np.isfinite(det[COLUMNS[:-1]].to_numpy()))
+    assert np.all(np.isfinite(det[list(DETECTION_COLUMNS[:-1])].to_numpy()))
     assert det.score.between(0, 1).all()
 
 
@@ -252,7 +230,7 @@ def test_bad_input_raises_one_clear_error(image, kwargs, match_):
 
 def test_blank_image_with_diameter_finds_nothing():
     det = detect_disks(np.full((400, 400), 30, np.uint8), 600, 4.0)
-    assert det.empty and list(det.columns) == COLUMNS
+    assert det.empty and list(det.columns) == list(DETECTION_COLUMNS)
 
 
 def test_unreadable_files(tmp_path):
@@ -274,7 +252,7 @@ def test_region_keeps_three_diameters_from_border_and_wall():
     det = locate_file(path, dpi=e["dpi"], diameter_mm=e["diameter_mm"])
     d_px = e["diameter_mm"] * e["dpi"] / 25.4
     rows, cols = e["shape"]
-    reg = default_region(det, (rows, cols), d_px)
+    reg = default_scan_region(det, (rows, cols), d_px)
     assert reg is not None
     # packing cut by all four borders: the region is the frame minus 3 d
     np.testing.assert_allclose(
@@ -283,7 +261,7 @@ def test_region_keeps_three_diameters_from_border_and_wall():
         atol=1e-9,
     )
     # ρ from the detections equals ρ of the exact truth within the radius bias
-    rho = region_packing_fraction(det, reg)
+    rho = scan_packing_fraction(det, reg)
     rho_true = packing_fraction(truth[["x_px", "y_px"]].to_numpy(), truth.r_px.to_numpy(), reg)
     bias = 2 * det.r_px.mean() / truth.r_px.mean() - 2  # relative area change ≈ 2 δr/r
     assert abs(rho - rho_true * (1 + bias)) < 0.005
@@ -313,7 +291,7 @@ def test_region_follows_a_wall_and_a_free_surface():
         pk, (1418, 1512), dpi=600, origin_mm=(-4.0, 0.0), seed=1, walls={"left": 0.0}
     )
     det = detect_disks(img, 600, d)
-    x0, x1, y0, y1 = default_region(det, img.shape, d * px)
+    x0, x1, y0, y1 = default_scan_region(det, img.shape, d * px)
     wall = 4.0 * px  # the wall's inner face in the image
     # ≥ 3 d from the wall (the front is the mean of the first disks' rims, SPEC §5 style)
     assert wall + 3 * d * px <= x0 <= wall + 4 * d * px
@@ -325,17 +303,17 @@ def test_region_follows_a_wall_and_a_free_surface():
 def test_region_none_when_scan_is_too_small():
     path, _truth, e = fixture("dark_5mm_600dpi")
     det = locate_file(path, dpi=e["dpi"], diameter_mm=e["diameter_mm"])
-    assert default_region(det, e["shape"], e["diameter_mm"] * e["dpi"] / 25.4) is None
+    assert default_scan_region(det, e["shape"], e["diameter_mm"] * e["dpi"] / 25.4) is None
 
 
 @pytest.mark.parametrize("text", ["1,2,3", "a,b,c,d", "5,1,0,2", "0,1,nan,2"])
 def test_parse_region_rejects(text):
     with pytest.raises(ValueError, match="region"):
-        parse_region_mm(text)
+        parse_region(text)
 
 
 def test_parse_region_accepts():
-    assert parse_region_mm(" 1, 2.5,3,4 ") == (1.0, 2.5, 3.0, 4.0)
+    assert parse_region(" 1, 2.5,3,4 ") == (1.0, 2.5, 3.0, 4.0)
 
 
 def test_config_constants_are_documented():

@@ -13,7 +13,7 @@ import pytest
 from _compare_data import SMALL_N, SMALL_PERIOD
 from scipy import stats as sps
 
-from compare.inputs import Packing, packing_from_arrays
+from compare.packing_record import Packing, packing_from_arrays
 from compare.report import POOLED_CAVEAT, build_report, group_packings
 
 

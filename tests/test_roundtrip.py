@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from _compare_data import SMALL_N, SMALL_PERIOD
 
-from compare import roundtrip as rt
-from compare.inputs import packing_from_arrays
+from compare.packing_record import packing_from_arrays
+from imaging.truth_match import match_centers
+from workflows import roundtrip as rt
 
 #: 300 dpi keeps the scans small (4 mm disks are 47 px across) and the test fast.
 DPI = 300.0
@@ -58,13 +59,13 @@ def test_chain_distinguishes_jittered_detection(packings, clean):
 def test_match_centers_counts():
     true = np.array([[0.0, 0.0], [10.0, 0.0], [20.0, 0.0], [30.0, 0.0]])
     det = np.array([[0.3, 0.4], [10.0, 0.0], [25.0, 0.0], [20.1, 0.0], [100.0, 0.0]])
-    m = rt.match_centers(true, det, max_distance=2.0)
+    m = match_centers(true, det, max_distance=2.0)
     assert m.n_matched == 3 and m.n_true == 4 and m.n_detected == 5
     assert m.recall == pytest.approx(0.75) and m.precision == pytest.approx(0.6)
     assert m.rmse == pytest.approx(np.sqrt((0.25 + 0.0 + 0.01) / 3))
     assert sorted(map(tuple, m.pairs.tolist())) == [(0, 0), (1, 1), (2, 3)]
     # two detections of one disk: only the nearer one matches
-    m2 = rt.match_centers(true[:1], np.array([[0.1, 0.0], [0.5, 0.0]]), max_distance=2.0)
+    m2 = match_centers(true[:1], np.array([[0.1, 0.0], [0.5, 0.0]]), max_distance=2.0)
     assert m2.n_matched == 1 and m2.pairs.tolist() == [[0, 0]]
 
 

@@ -14,8 +14,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from granular import cli
-from granular.trajectory import read_trajectory
+from compare import regions
+from compare.trajectory import read_trajectory
+from granular import cli, tapping
 
 # Smallest N whose packings are deep enough for the SPEC §5 region (3 d margins at the
 # floor and the surface): ~9 layers, region ~3 d high. (N = 300 packs 5 layers: no region.)
@@ -150,9 +151,9 @@ def test_match_density_reaches_target_and_saves_that_packing(capsys, tmp_path):
     assert abs(matched["rho"] - target) <= tol
     packs = read_trajectory(out / "run000.gsd")
     last = packs[-1]
-    assert (last.attempt, last.tap, last.rho) == (matched["attempt"], matched["tap"],
+    assert (last.meta["attempt"], last.frame, last.rho) == (matched["attempt"], matched["tap"],
                                                   matched["rho"])
-    assert [p.tap for p in packs] == list(range(matched["tap"] + 1))  # history of the match
+    assert [p.frame for p in packs] == list(range(matched["tap"] + 1))  # history of the match
     assert f"matched rho = {matched['rho']:.4f} at tap {matched['tap']}" in stdout
     table = pd.read_csv(out / "run000.csv")
     assert list(table.columns) == ["attempt", "tap", "xi", "rho", "events", "seconds"]
@@ -160,17 +161,15 @@ def test_match_density_reaches_target_and_saves_that_packing(capsys, tmp_path):
                                                                  matched["tap"])
     assert (abs(table["rho"].iloc[:-1] - target) > tol).all()  # stops at the first match
     # the packing itself has the reported density (SPEC §5, recomputed from the file)
-    from granular.tapping import packing_density
-
-    assert packing_density(last.positions, last.d) == pytest.approx(matched["rho"], abs=1e-12)
+    rho = regions.packing_density(last.centers, last.diameter)
+    assert rho == pytest.approx(matched["rho"], abs=1e-12)
 
 
 def test_match_density_api_returns_packing_within_tolerance():
-    from granular import tapping
 
     res = tapping.match_density(0.845, tolerance=0.006, n=N, seed=3, max_taps=40)
     assert abs(res.matched["rho"] - 0.845) <= 0.006
-    assert abs(tapping.packing_density(res.positions, 0.01784) - 0.845) <= 0.006
+    assert abs(regions.packing_density(res.positions, 0.01784) - 0.845) <= 0.006
     with pytest.raises(tapping.TargetNotReachedError, match="closest ρ") as err:
         tapping.match_density(0.89, tolerance=0.002, xi=0.007, n=N, seed=3, max_taps=2)
     assert err.value.result.matched is None
@@ -233,9 +232,9 @@ def test_killed_run_resumes_bit_identical(tmp_path, capsys):
     assert "resumed from tap" in done.stdout
     assert not ckpt.exists()
     ref, got = read_trajectory(ref_out / "run000.gsd"), read_trajectory(out / "run000.gsd")
-    assert [p.tap for p in got] == [p.tap for p in ref] == list(range(21))
+    assert [p.frame for p in got] == [p.frame for p in ref] == list(range(21))
     for a, b in zip(ref, got, strict=True):
-        np.testing.assert_array_equal(a.positions, b.positions)
-        assert (a.rho, a.events) == (b.rho, b.events)
+        np.testing.assert_array_equal(a.centers, b.centers)
+        assert (a.rho, a.meta["events"]) == (b.rho, b.meta["events"])
     for name in ("run000.csv", "run000.json"):
         assert _strip_timing(ref_out / name) == _strip_timing(out / name)

@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from granular import tapping
+from compare import regions
+from granular import initial_state, material, runspec, tap
 from granular.schedule import Schedule
 
 D = 0.01784  # SPEC §2
@@ -55,7 +56,7 @@ def test_schedule_xi_at_out_of_range():
 def test_expand_scales_heights_only_and_never_brings_disks_closer():
     rng = np.random.default_rng(3)
     p = np.column_stack([rng.random(200), rng.uniform(0.01, 0.3, 200)])
-    q = tapping.expand(p, 0.03)
+    q = tap.expand(p, 0.03)
     np.testing.assert_array_equal(q[:, 0], p[:, 0])
     np.testing.assert_array_equal(q[:, 1], p[:, 1] * 1.03)
     assert np.shares_memory(p, q) is False
@@ -67,11 +68,11 @@ def test_expand_scales_heights_only_and_never_brings_disks_closer():
 # ------------------------------------------------------------ velocity draw
 def test_thermal_scales_formula():
     # <ΔE_p> = m g ξ <y>; v_T = sqrt(2<ΔE_p>/m); ω_T = sqrt(2<ΔE_p>/I), I = q m (d/2)^2
-    v_t, w_t = tapping.thermal_scales(0.2, 0.03, D, 0.5)
+    v_t, w_t = tap.thermal_scales(0.2, 0.03, D, 0.5)
     de = 1.0 * 1.0 * 0.03 * 0.2
     assert v_t == pytest.approx(math.sqrt(2 * de), rel=1e-15)
     assert w_t == pytest.approx(math.sqrt(2 * de / (0.5 * (D / 2) ** 2)), rel=1e-15)
-    v_t2, _ = tapping.thermal_scales(0.2, 0.03, D, 0.5, gravity=4.0)
+    v_t2, _ = tap.thermal_scales(0.2, 0.03, D, 0.5, gravity=4.0)
     assert v_t2 == pytest.approx(2 * v_t)
 
 
@@ -80,9 +81,9 @@ def test_tap_velocities_are_centred_uniform_draws_in_spec_ranges():
     rng = np.random.default_rng(11)
     y = rng.uniform(0.01, 0.4, n)
     p = np.column_stack([rng.random(n), y])
-    v_t, w_t = tapping.thermal_scales(float(y.mean()), 0.03, D, 0.5)
+    v_t, w_t = tap.thermal_scales(float(y.mean()), 0.03, D, 0.5)
 
-    v, w = tapping.tap_velocities(np.random.default_rng(5), p, 0.03, D, 0.5)
+    v, w = tap.tap_velocities(np.random.default_rng(5), p, 0.03, D, 0.5)
     # the same stream, drawn as SPEC §4 says: vx, vy ∈ U[-2v_T, 2v_T], ω ∈ U[-2ω_T, 2ω_T]
     ref = np.random.default_rng(5)
     raw_v = ref.uniform(-2 * v_t, 2 * v_t, size=(n, 2))
@@ -103,8 +104,8 @@ def test_tap_velocities_are_centred_uniform_draws_in_spec_ranges():
 
 def test_tap_velocities_scale_with_sqrt_xi_and_height():
     p = np.column_stack([np.linspace(0, 1, 100, endpoint=False), np.full(100, 0.1)])
-    v1, w1 = tapping.tap_velocities(np.random.default_rng(0), p, 0.01, D, 0.5)
-    v4, w4 = tapping.tap_velocities(np.random.default_rng(0), p, 0.04, D, 0.5)
+    v1, w1 = tap.tap_velocities(np.random.default_rng(0), p, 0.01, D, 0.5)
+    v4, w4 = tap.tap_velocities(np.random.default_rng(0), p, 0.04, D, 0.5)
     np.testing.assert_allclose(v4, 2 * v1, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(w4, 2 * w1, rtol=1e-12)
 
@@ -112,7 +113,7 @@ def test_tap_velocities_scale_with_sqrt_xi_and_height():
 # ------------------------------------------------------------ initial state
 @pytest.mark.parametrize("n", [2, 30, 300, 1000])
 def test_initial_positions_nonoverlapping_inside_strip(n):
-    p = tapping.initial_positions(n, np.random.default_rng(n), D)
+    p = initial_state.initial_positions(n, np.random.default_rng(n), D)
     assert p.shape == (n, 2)
     assert np.all((p[:, 0] >= 0) & (p[:, 0] < 1))
     assert p[:, 1].min() >= D  # clear of every bed disk (centres on y = 0)
@@ -125,13 +126,13 @@ def test_initial_positions_nonoverlapping_inside_strip(n):
 
 def test_initial_positions_fill_fraction_half_and_deterministic():
     n = 1000
-    top = tapping.fill_height(n, D)
-    p = tapping.initial_positions(n, np.random.default_rng(1), D)
+    top = initial_state.fill_height(n, D)
+    p = initial_state.initial_positions(n, np.random.default_rng(1), D)
     assert p[:, 1].max() <= top - D / 2
     # strip [d/2, H0] x [0, 1) holds the disks at packing fraction 0.5 (SPEC §2)
     assert n * math.pi * D**2 / 4 / (top - D / 2) == pytest.approx(0.5, rel=1e-12)
     assert top == pytest.approx(0.5, abs=D)  # "up to 0.5 L" of the paper
-    q = tapping.initial_positions(n, np.random.default_rng(1), D)
+    q = initial_state.initial_positions(n, np.random.default_rng(1), D)
     np.testing.assert_array_equal(p, q)
 
 
@@ -146,11 +147,11 @@ def _square_lattice(rows: int, d: float):
 def test_surface_height_is_mean_column_top():
     d = 1 / 56
     p = _square_lattice(10, d)
-    assert tapping.surface_height(p, d) == pytest.approx(10 * d, rel=1e-14)
+    assert regions.surface_height(p, d) == pytest.approx(10 * d, rel=1e-14)
     # remove the top row in the first half of the box: h_s drops by d on half the columns
     keep = ~((p[:, 1] > 9 * d) & (p[:, 0] < 0.5))
     ncol = round(1 / (2 * d))  # 28 columns of width 2d
-    assert tapping.surface_height(p[keep], d) == pytest.approx(10 * d - d * 14 / ncol)
+    assert regions.surface_height(p[keep], d) == pytest.approx(10 * d - d * 14 / ncol)
 
 
 def test_surface_height_counts_empty_column_at_bed_top():
@@ -158,17 +159,17 @@ def test_surface_height_counts_empty_column_at_bed_top():
     ncol = round(1 / (2 * d))
     p = np.array([[0.5 / ncol, 0.1]])  # one disk in column 0
     expected = ((0.1 + d / 2) + (ncol - 1) * d / 2) / ncol
-    assert tapping.surface_height(p, d) == pytest.approx(expected)
+    assert regions.surface_height(p, d) == pytest.approx(expected)
 
 
 def test_measuring_region_is_spec_rectangle():
     d = 1 / 56
     p = _square_lattice(12, d)
-    x0, x1, y0, y1 = tapping.measuring_region(p, d)
+    x0, x1, y0, y1 = regions.measuring_region(p, d)
     assert (x0, x1) == (0.0, 1.0)
     assert y0 == pytest.approx(3 * d) and y1 == pytest.approx(12 * d - 3 * d)
-    assert tapping.measuring_region(_square_lattice(5, d), d) is None  # too shallow
-    assert math.isnan(tapping.packing_density(_square_lattice(5, d), d))
+    assert regions.measuring_region(_square_lattice(5, d), d) is None  # too shallow
+    assert math.isnan(regions.packing_density(_square_lattice(5, d), d))
 
 
 def test_density_of_square_lattice_is_pi_over_4():
@@ -176,7 +177,7 @@ def test_density_of_square_lattice_is_pi_over_4():
     d = 1 / 56
     for rows in (8, 15):
         p = _square_lattice(rows, d)
-        assert tapping.packing_density(p, d) == pytest.approx(math.pi / 4, rel=1e-12)
+        assert regions.packing_density(p, d) == pytest.approx(math.pi / 4, rel=1e-12)
 
 
 def test_density_counts_disks_across_the_periodic_edge():
@@ -184,22 +185,22 @@ def test_density_counts_disks_across_the_periodic_edge():
     p = _square_lattice(10, d)
     shifted = p.copy()
     shifted[:, 0] = np.mod(shifted[:, 0] + 0.3 * d, 1.0)  # some disks now straddle x = 0
-    assert tapping.packing_density(shifted, d) == pytest.approx(math.pi / 4, rel=1e-12)
+    assert regions.packing_density(shifted, d) == pytest.approx(math.pi / 4, rel=1e-12)
 
 
 # --------------------------------------------------------- specs, materials
 def test_material_params_presets_and_custom():
-    a = tapping.material_params("a")
+    a = material.material_params("a")
     assert (a["name"], a["eps0"], a["mu"]) == ("A", 0.6, 0.4)
-    b = tapping.material_params({"eps0": 0.9, "mu": 0.2, "beta0": 0.5, "v0": 0.02, "q": 0.5})
+    b = material.material_params({"eps0": 0.9, "mu": 0.2, "beta0": 0.5, "v0": 0.02, "q": 0.5})
     assert b["name"] == "B"
-    c = tapping.material_params({"name": "steel", "eps0": 0.8, "mu": 0.1, "beta0": 0.5,
+    c = material.material_params({"name": "steel", "eps0": 0.8, "mu": 0.1, "beta0": 0.5,
                                  "v0": None, "q": 0.5})
     assert c["name"] == "steel" and c["v0"] is None
     with pytest.raises(ValueError, match="'A' or 'B'"):
-        tapping.material_params("C")
+        material.material_params("C")
     with pytest.raises(ValueError, match="eps0"):
-        tapping.material_params({"eps0": 1.5, "mu": 0.2, "beta0": 0.5, "v0": 0.02, "q": 0.5})
+        material.material_params({"eps0": 1.5, "mu": 0.2, "beta0": 0.5, "v0": 0.02, "q": 0.5})
 
 
 @pytest.mark.parametrize(
@@ -218,17 +219,17 @@ def test_material_params_presets_and_custom():
 )
 def test_runspec_validation(kwargs, fragment):
     with pytest.raises(ValueError) as err:
-        tapping.RunSpec(**kwargs)
+        runspec.RunSpec(**kwargs)
     assert fragment in str(err.value)
 
 
 def test_run_seeds_are_spawned_children_independent_of_run_count():
-    rng0, s0 = tapping.run_seeds(7, 0)
-    rng2, s2 = tapping.run_seeds(7, 2)
+    rng0, s0 = runspec.run_seeds(7, 0)
+    rng2, s2 = runspec.run_seeds(7, 2)
     child2 = np.random.SeedSequence(7).spawn(5)[2]
     assert s2["spawn_key"] == list(child2.spawn_key) == [2]
     ref = np.random.Generator(np.random.PCG64(child2.spawn(2)[1]))
     assert rng2.random() == ref.random()
     assert s0["bed_seed"] != s2["bed_seed"]
-    again, _ = tapping.run_seeds(7, 0)
+    again, _ = runspec.run_seeds(7, 0)
     assert rng0.random() == again.random()

@@ -4,8 +4,8 @@ import gsd.hoomd
 import numpy as np
 import pytest
 
+from compare import trajectory as tr
 from granular import checkpoint as ck
-from granular import trajectory as tr
 
 D = 0.01784
 MAT = {"name": "B", "eps0": 0.9, "mu": 0.2, "beta0": 0.5, "v0": 0.02, "q": 0.5}
@@ -54,15 +54,15 @@ def test_trajectory_roundtrip_and_hoomd_schema(tmp_path):
         assert f.log["granular/events"][0] == 20
 
     got = tr.read_trajectory(target)
-    assert [p.tap for p in got] == [0, 1, 2, 3]
+    assert [p.frame for p in got] == [0, 1, 2, 3]
     for p, ref in zip(got, packs, strict=True):
-        np.testing.assert_allclose(p.positions, ref, rtol=0, atol=1e-15)
-        np.testing.assert_array_equal(p.positions, tr.stored_positions(ref, D, 1.0, p_ly(target)))
+        np.testing.assert_allclose(p.centers, ref, rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(p.centers, tr.stored_positions(ref, D, 1.0, p_ly(target)))
         np.testing.assert_allclose(p.bed_x, bed, atol=1e-15)
-        assert p.d == D and p.period == 1.0
-        assert p.material["name"] == "B" and p.material["mu"] == 0.2
-        assert (p.seed, p.run_index) == (3, 1)
-    assert got[0].params == {"n": 20, "seed": 3}
+        assert p.diameter == D and p.period == 1.0
+        assert p.meta["material"] == "B" and p.meta["material_params"]["mu"] == 0.2
+        assert (p.meta["seed"], p.meta["run_index"]) == (3, 1)
+    assert got[0].meta["params"] == {"n": 20, "seed": 3}
     assert tr.read_packings(target).keys() == {0, 1, 2, 3}
 
 
@@ -89,8 +89,8 @@ def test_resume_cuts_partial_back_to_checkpointed_frames(tmp_path):
     w2.add(tap=3, xi=0.0, rho=0.8, events=3, positions=packs[5])
     w2.finalize()
     got = tr.read_trajectory(target)
-    assert [p.tap for p in got] == [0, 1, 2, 3]
-    np.testing.assert_allclose(got[3].positions, packs[5], atol=1e-15)
+    assert [p.frame for p in got] == [0, 1, 2, 3]
+    np.testing.assert_allclose(got[3].centers, packs[5], atol=1e-15)
 
 
 def test_resume_with_missing_frames_fails_clearly(tmp_path):

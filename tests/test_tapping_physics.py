@@ -5,7 +5,8 @@ packing, and a run is a deterministic function of its seed."""
 import numpy as np
 import pytest
 
-from granular import tapping
+from compare import config as ccfg
+from granular import schedule, tapping
 
 # N = 500 gives ~9 layers, so the SPEC §5 region (3 d from floor and surface) is
 # ~3 d high; N = 300 packs only ~5 layers and leaves no region at all.
@@ -33,11 +34,11 @@ def _assert_valid_packing(p, bed_x, d=D):
 def test_tapping_compacts_the_loose_initial_state(material, xi):
     gains = []
     for seed in (100, 101):
-        res = tapping.run(tapping.Schedule.constant(TAPS, xi), n=N, material=material,
+        res = tapping.run(schedule.Schedule.constant(TAPS, xi), n=N, material=material,
                           seed=seed, save_every=TAPS)
         rho = res.table["rho"].to_numpy()
         assert res.table["tap"].tolist() == list(range(TAPS + 1))
-        assert np.all(np.isfinite(rho)) and np.all((rho > 0.7) & (rho < tapping.CLOSE_PACKING))
+        assert np.all(np.isfinite(rho)) and np.all((rho > 0.7) & (rho < ccfg.HEX_CLOSE_PACKING))
         assert (res.table["events"] > 0).all()
         for tap in (0, TAPS):
             _assert_valid_packing(res.packings[tap], res.bed_x)
@@ -51,7 +52,7 @@ def test_tapping_compacts_the_loose_initial_state(material, xi):
 def test_run_is_deterministic_and_schedule_sets_xi_per_tap():
     kw = dict(n=N, material="B", seed=7)
     a = tapping.run("2@0.03,2@0.005", **kw)
-    b = tapping.run(tapping.Schedule([(2, 0.03), (2, 0.005)]), **kw)
+    b = tapping.run(schedule.Schedule([(2, 0.03), (2, 0.005)]), **kw)
     assert a.table["xi"].tolist() == [0.0, 0.03, 0.03, 0.005, 0.005]
     np.testing.assert_array_equal(a.table["rho"], b.table["rho"])
     np.testing.assert_array_equal(a.table["events"], b.table["events"])

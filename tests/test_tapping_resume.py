@@ -11,8 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from granular import tapping
-from granular.trajectory import read_trajectory
+from compare.trajectory import read_trajectory
+from granular import material, runner, runspec, tapping
 
 N = 500
 
@@ -27,7 +27,7 @@ def _jump_spec():
     base = tapping.run("2@0.03", n=N, material="B", seed=1)
     r1, r2 = base.table["rho"].iloc[1:3]
     assert r2 > r1, "tapping from the loose state should compact (rho(2) > rho(1))"
-    return tapping.RunSpec(n=N, material=tapping.material_params("B"), target=(r1 + r2) / 2,
+    return runspec.RunSpec(n=N, material=material.material_params("B"), target=(r1 + r2) / 2,
                            tolerance=1e-9, max_taps=4, max_attempts=2, seed=1, save_every=2)
 
 
@@ -49,8 +49,8 @@ def _killer(at_call):
 def _run(spec, out, kills=()):
     for k in kills:
         with pytest.raises(Interrupt):
-            tapping.execute(spec, out, checkpoint_every=1, progress=_killer(k))
-    return tapping.execute(spec, out, checkpoint_every=1)
+            runner.execute(spec, out, checkpoint_every=1, progress=_killer(k))
+    return runner.execute(spec, out, checkpoint_every=1)
 
 
 def _content(out, res):
@@ -59,7 +59,7 @@ def _content(out, res):
     meta.pop("timing")
     return (
         pd.read_csv(out / "run000.csv").drop(columns="seconds"),
-        [(f.attempt, f.tap, f.rho, f.events, f.positions) for f in frames],
+        [(f.meta["attempt"], f.frame, f.rho, f.meta["events"], f.centers) for f in frames],
         meta,
         res.table.drop(columns="seconds"),
         {k: v for k, v in res.packings.items()},

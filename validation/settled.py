@@ -4,7 +4,7 @@ Set-up
 ------
 N = 1000 disks of SPEC diameter d = 0.01784 on the rough bed (``bed='rough'``)
 in the unit-period box, materials A and B (ε(v), friction; SPEC §2), from the
-random loose initial state of SPEC §2 (``granular.tapping.initial_positions``,
+random loose initial state of SPEC §2 (``granular.initial_state.initial_positions``,
 zero velocities).  The settle is sampled with ``advance(0.05)`` steps (a free
 fall through the 0.5 L strip takes ~1), then finished with ``settle()``;
 afterwards one 3 % tap (SPEC §4: expansion and random velocities) is settled
@@ -43,7 +43,7 @@ from tqdm import tqdm
 
 import granular
 from granular import config as gconfig
-from granular import tapping
+from granular import initial_state, tap
 from validation import config as C
 from validation.cli import case_main
 from validation.outcome import CaseResult, Check
@@ -217,7 +217,7 @@ def run(scale: str = "full", figure_dir=None, progress: bool = True) -> CaseResu
     for col, name in enumerate(mats):
         mat = MATERIALS[name]
         rng = np.random.default_rng([C.SETTLE_SEED, col])
-        pos = tapping.initial_positions(n, rng, D)
+        pos = initial_state.initial_positions(n, rng, D)
         sysm = granular.System(pos, D, mat, bed="rough", seed=C.SETTLE_SEED)
         U0 = sysm.potential_energy
         samp = settle_sampled(sysm, C.SETTLE_DT, C.SETTLE_MAX_STEPS)
@@ -226,8 +226,8 @@ def run(scale: str = "full", figure_dir=None, progress: bool = True) -> CaseResu
         res.checks += checks
         # one 3 % tap from the settled packing
         p0 = sysm.positions
-        p1 = tapping.expand(p0, 0.03)
-        v, w = tapping.tap_velocities(rng, p0, 0.03, D, mat.q)
+        p1 = tap.expand(p0, 0.03)
+        v, w = tap.tap_velocities(rng, p0, 0.03, D, mat.q)
         tapped = granular.System(p1, D, mat, velocities=v, omegas=w, bed=sysm.bed_x)
         U1 = tapped.potential_energy
         samp2 = settle_sampled(tapped, C.SETTLE_DT, C.SETTLE_MAX_STEPS)

@@ -6,7 +6,7 @@ dense packing generated in mm) is rendered as a synthetic flatbed scan
 are detected (``imaging.detect.detect_disks``), the detected centres are
 matched to the true ones, and P(ζ) of the detected centres is compared with
 P(ζ) of the true centres, both in the same measuring region with the
-experiment's exclusion rule (SPEC §6: cells of disks within 2 d of the
+experiment's exclusion rule (spec §6: cells of disks within 2 d of the
 region's edge are dropped). This measures the effect of the whole scanning
 and detection chain on P(ζ).
 
@@ -35,7 +35,7 @@ Geometry of a rendered simulated packing (ours): the x-periodic strip
 [0, L) is drawn as a scan of width L (disks crossing x = 0 or x = L drawn
 cut, from their periodic images), y flipped to image orientation, the bed
 disks included, a margin of ``RENDER_MARGIN_D`` diameters around; the
-measuring region is the simulation's (SPEC §5: 3 d above the floor to
+measuring region is the simulation's (spec §5: 3 d above the floor to
 h_s − 3 d) cut to ≥ 3 d from the left and right image borders.
 """
 
@@ -48,12 +48,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
-from scipy.spatial import cKDTree
 from tqdm.auto import tqdm
 
 from compare import config as ccfg
 from compare import stats
-from compare.inputs import Packing, packing_from_arrays
+from compare.packing_record import Packing, packing_from_arrays
+from imaging.dense_packing import dense_packing
+from imaging.detect import detect_disks
+from imaging.synthetic import render_scan
+from imaging.truth_match import MatchResult, match_centers
+from workflows import config as wcfg
 
 __all__ = [
     "ChainResult",
@@ -110,8 +114,8 @@ def _positive(value, name: str) -> float:
 def render_packing(
     packing: Packing | pd.DataFrame,
     *,
-    dpi: float = ccfg.ROUNDTRIP_DPI,
-    diameter_mm: float = ccfg.ROUNDTRIP_DIAMETER_MM,
+    dpi: float = wcfg.ROUNDTRIP_DPI,
+    diameter_mm: float = wcfg.ROUNDTRIP_DIAMETER_MM,
     seed: int = 0,
     style=None,
     label: str | None = None,
@@ -120,7 +124,7 @@ def render_packing(
 
     Parameters
     ----------
-    packing : compare.inputs.Packing or pandas.DataFrame
+    packing : compare.packing_record.Packing or pandas.DataFrame
         A simulated packing (``kind="sim"``: centres in units of L, periodic
         in x; rescaled so that its disks are ``diameter_mm`` wide), or a
         packing in mm with columns ``x_mm, y_mm, d_mm`` (e.g.
@@ -140,8 +144,6 @@ def render_packing(
     -------
     RenderedScan
     """
-    from imaging.synthetic import render_scan
-
     dpi = _positive(dpi, "dpi")
     diameter_mm = _positive(diameter_mm, "diameter_mm")
     px_per_mm = dpi / ccfg.MM_PER_INCH
@@ -154,7 +156,7 @@ def render_packing(
         d = packing.diameter
         s = diameter_mm / d  # mm per unit of L
         per = packing.period or 1.0
-        m = ccfg.RENDER_MARGIN_D * d
+        m = wcfg.RENDER_MARGIN_D * d
         xy = packing.centers.copy()
         xy[:, 0] = np.mod(xy[:, 0], per)
         bed = packing.bed_x if packing.bed_x is not None else np.empty(0)
@@ -190,7 +192,7 @@ def render_packing(
         name = label or "generated"
     else:
         raise ValueError(
-            "packing must be a compare.inputs.Packing or a DataFrame, got "
+            "packing must be a compare.packing_record.Packing or a DataFrame, got "
             f"{type(packing).__name__}."
         )
     if region[1] <= region[0] or region[3] <= region[2]:
@@ -207,7 +209,7 @@ def generated_packings(
     width_d: float = 20.0,
     height_d: float = 20.0,
     rho: float = 0.83,
-    diameter_mm: float = ccfg.ROUNDTRIP_DIAMETER_MM,
+    diameter_mm: float = wcfg.ROUNDTRIP_DIAMETER_MM,
     seed: int = 0,
 ) -> list[pd.DataFrame]:
     """``n`` independent dense packings in mm (``imaging.dense_packing.dense_packing``).
@@ -230,8 +232,6 @@ def generated_packings(
     list of pandas.DataFrame
         Columns ``x_mm, y_mm, d_mm`` (y down), disks inside the domain only.
     """
-    from imaging.dense_packing import dense_packing
-
     if not (isinstance(n, (int, np.integer)) and n >= 1):
         raise ValueError(f"n must be a positive integer, got {n!r}.")
     out = []
@@ -242,68 +242,6 @@ def generated_packings(
         inside = (df.x_mm - r >= 0) & (df.x_mm + r <= w) & (df.y_mm - r >= 0) & (df.y_mm + r <= h)
         out.append(df[inside].reset_index(drop=True))
     return out
-
-
-# ---------------------------------------------------------------------------
-# Matching
-# ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class MatchResult:
-    """Detected centres matched one-to-one to true centres.
-
-    Attributes
-    ----------
-    pairs : ndarray of int, shape (M, 2)
-        (true index, detected index) of each match.
-    n_true, n_detected, n_matched : int
-    recall : float
-        n_matched / n_true.
-    precision : float
-        n_matched / n_detected.
-    rmse : float
-        RMS centre error of the matches, units of the inputs.
-    """
-
-    pairs: np.ndarray = field(repr=False)
-    n_true: int
-    n_detected: int
-    n_matched: int
-    recall: float
-    precision: float
-    rmse: float
-
-
-def match_centers(true_xy: np.ndarray, detected_xy: np.ndarray, max_distance: float) -> MatchResult:
-    """Match detected to true centres: mutual nearest neighbours closer than ``max_distance``.
-
-    Parameters
-    ----------
-    true_xy : ndarray, shape (N, 2)
-    detected_xy : ndarray, shape (M, 2)
-        Same unit as ``true_xy``.
-    max_distance : float
-        Largest accepted distance (same unit); half a diameter can never pair
-        a detection with a neighbour of its disk.
-
-    Returns
-    -------
-    MatchResult
-    """
-    t = np.asarray(true_xy, dtype=float).reshape(-1, 2)
-    q = np.asarray(detected_xy, dtype=float).reshape(-1, 2)
-    r = _positive(max_distance, "max_distance")
-    if len(t) == 0 or len(q) == 0:
-        return MatchResult(np.empty((0, 2), int), len(t), len(q), 0, 0.0, 0.0, math.nan)
-    dt, it = cKDTree(t).query(q, distance_upper_bound=r)  # nearest true of each detection
-    _, iq = cKDTree(q).query(t, distance_upper_bound=r)  # nearest detection of each true
-    det = np.flatnonzero(np.isfinite(dt))
-    mutual = det[iq[it[det]] == det]
-    pairs = np.c_[it[mutual], mutual].astype(int)
-    err = np.linalg.norm(t[pairs[:, 0]] - q[pairs[:, 1]], axis=1)
-    m = len(pairs)
-    return MatchResult(pairs=pairs, n_true=len(t), n_detected=len(q), n_matched=m,
-                       recall=m / len(t), precision=m / len(q),
-                       rmse=float(np.sqrt(np.mean(err**2))) if m else math.nan)
 
 
 # ---------------------------------------------------------------------------
@@ -402,8 +340,6 @@ def chain_packing(
     -------
     ChainResult
     """
-    from imaging.detect import detect_disks
-
     if not isinstance(scan, RenderedScan):
         raise ValueError(f"scan must be a RenderedScan, got {type(scan).__name__}.")
     if not (math.isfinite(jitter_d) and jitter_d >= 0):
@@ -418,7 +354,7 @@ def chain_packing(
     q_xy = det.loc[keep, ["x_mm", "y_mm"]].to_numpy()
     q_d = det.loc[keep, "d_mm"].to_numpy()
     match = match_centers(t_xy, det[["x_mm", "y_mm"]].to_numpy(),
-                          ccfg.MATCH_RADIUS_D * d_mm)
+                          wcfg.MATCH_RADIUS_D * d_mm)
     # recall over the disks entirely inside the image (a disk cut by the border
     # need not be found), precision over the detections not flagged `edge`
     cut = truth["cut"].to_numpy(dtype=bool) if "cut" in truth else np.zeros(len(truth), bool)
@@ -544,8 +480,8 @@ class RoundTripResult:
 def round_trip(
     packings: Sequence[Packing | pd.DataFrame],
     *,
-    dpi: float = ccfg.ROUNDTRIP_DPI,
-    diameter_mm: float = ccfg.ROUNDTRIP_DIAMETER_MM,
+    dpi: float = wcfg.ROUNDTRIP_DPI,
+    diameter_mm: float = wcfg.ROUNDTRIP_DIAMETER_MM,
     jitter_d: float = 0.0,
     seed: int = 0,
     n_permutations: int = ccfg.N_PERMUTATIONS,

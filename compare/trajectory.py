@@ -19,7 +19,7 @@ One GSD frame per saved tap, in the ``gsd`` package's HOOMD schema
 simulation frame (x in [0, L), floor at y = 0) is shifted: box coordinates are
 ``(x − L/2, y − (Ly/2 − d))``; the log ``origin`` = ``(L/2, Ly/2 − d)`` is
 what to add back (the reader does). ``Ly = H0 + 2 d`` with ``H0`` the top of
-the initial strip (:func:`granular.tapping.fill_height`; 0.5089 for N = 1000):
+the initial strip (``granular.tapping.fill_height``; 0.5089 for N = 1000):
 the box reaches from ``d`` below the floor (bed disks included) to ``d`` above
 the initial column, which every settled packing stays below. Positions read
 back equal the simulated ones to within one unit in the last place (the shift
@@ -38,22 +38,23 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import gsd.fl
 import gsd.hoomd
 import numpy as np
 
+from compare import config
 from compare.fileio import atomic_path
+from compare.packing_record import Packing, packing_from_arrays
 
 __all__ = [
     "PARTICLE_TYPES",
-    "Packing",
     "TrajectoryWriter",
     "box_height",
     "box_origin",
     "partial_path",
+    "read_gsd",
     "read_packings",
     "read_trajectory",
     "stored_positions",
@@ -90,62 +91,6 @@ def partial_path(target: str | os.PathLike) -> Path:
     """Name of the in-progress file for ``target``: ``.NAME.partial`` beside it."""
     target = Path(target)
     return target.with_name(f".{target.name}.partial")
-
-
-@dataclass
-class Packing:
-    """One saved static packing, in simulation coordinates (SPEC §1).
-
-    Attributes
-    ----------
-    tap : int
-        Tap index (0 = settled initial state).
-    attempt : int
-        Attempt of a density-matching run (a fresh initial state per attempt;
-        0 for compaction runs).
-    xi : float
-        Expansion factor of that tap, dimensionless (0 for tap 0).
-    rho : float
-        Packing fraction of SPEC §5, dimensionless.
-    events : int
-        Engine events of that tap's settling.
-    positions : ndarray, shape (N, 2)
-        Mobile disk centres, x in [0, L), y from the floor, units of L.
-    d : float
-        Disk diameter, units of L.
-    period : float
-        Box width L (periodic in x), units of L.
-    bed_x : ndarray, shape (M,)
-        x of the bed-disk centres (all on y = 0), units of L.
-    material : dict
-        ``eps0, mu, beta0, v0, q`` (v0 None for constant restitution) and ``name``.
-    seed : int
-        Root seed of the run (``--seed``).
-    run_index : int
-        Index of the run among ``--runs`` (its seed is child ``run_index`` of
-        ``numpy.random.SeedSequence(seed).spawn``).
-    params : dict
-        The run's full parameter set (from frame 0).
-    """
-
-    tap: int
-    attempt: int
-    xi: float
-    rho: float
-    events: int
-    positions: np.ndarray
-    d: float
-    period: float
-    bed_x: np.ndarray
-    material: dict = field(default_factory=dict)
-    seed: int = 0
-    run_index: int = 0
-    params: dict = field(default_factory=dict)
-
-    @property
-    def radii(self) -> np.ndarray:
-        """Disk radii, shape (N,), units of L."""
-        return np.full(len(self.positions), self.d / 2.0)
 
 
 def _make_frame(
@@ -365,22 +310,33 @@ def _cut_back(partial: Path, n_valid: int) -> int:
 # --------------------------------------------------------------------------
 # Reading
 # --------------------------------------------------------------------------
-def read_trajectory(path: str | os.PathLike) -> list[Packing]:
+def read_trajectory(path: str | os.PathLike, *, label: str | None = None) -> list[Packing]:
     """Read every saved packing of a ``simulate`` GSD file.
 
     Parameters
     ----------
     path : path-like
         A finished trajectory (``runNNN.gsd``).
+    label : str, optional
+        Prefix of the labels (default: the file stem); each packing is
+        labelled ``"<prefix> t=<tap>"``.
 
     Returns
     -------
     list of Packing
-        In file order (increasing tap), positions in simulation coordinates
-        (x in [0, L), y from the floor), units of L.
+        In file order (increasing tap; a density-matching run restarts at tap
+        0 for each attempt): ``kind="sim"``, ``unit="L"``, ``centers`` in
+        simulation coordinates (x in [0, L), y from the floor), ``diameter``
+        d, ``period`` = box width L, ``frame`` = tap, ``rho`` as logged,
+        ``bed_x`` the bed disks, and ``meta`` with ``xi``, ``attempt``,
+        ``events``, ``material`` (its name), ``material_params`` (ε0, μ, β0,
+        v0, q), ``seed``, ``run_index``, ``protocol`` and ``params`` (the
+        run's full parameter set, from frame 0).
 
     Raises
     ------
+    FileNotFoundError
+        If there is no file at ``path``.
     ValueError
         If the file is not a ``simulate`` trajectory (no ``granular/`` logs or
         no ``disk`` particles).
@@ -393,14 +349,12 @@ def read_trajectory(path: str | os.PathLike) -> list[Packing]:
         key = "log/" + LOG_PREFIX + "params"
         if fl.nframes and fl.chunk_exists(frame=0, name=key):
             params = json.loads(_untext(fl.read_chunk(frame=0, name=key)))
-    out = []
+    prefix = label or path.stem
     with gsd.hoomd.open(path, "r") as traj:
-        for frame in traj:
-            out.append(_packing_from_frame(frame, path, params))
-    return out
+        return [_packing_from_frame(frame, path, params, prefix) for frame in traj]
 
 
-def _packing_from_frame(frame, path, params) -> Packing:
+def _packing_from_frame(frame, path, params, prefix) -> Packing:
     log = frame.log
     need = ("tap", "origin", "material", "geometry")
     if any(LOG_PREFIX + k not in log for k in need):
@@ -416,30 +370,108 @@ def _packing_from_frame(frame, path, params) -> Packing:
     geometry = np.asarray(log[LOG_PREFIX + "geometry"], dtype=np.float64)
     mat = np.asarray(log[LOG_PREFIX + "material"], dtype=np.float64)
     name = _untext(log[LOG_PREFIX + "material_name"]) if LOG_PREFIX + "material_name" in log else ""
-    return Packing(
-        tap=int(log[LOG_PREFIX + "tap"][0]),
-        attempt=int(log[LOG_PREFIX + "attempt"][0]) if LOG_PREFIX + "attempt" in log else 0,
-        xi=float(log[LOG_PREFIX + "xi"][0]),
-        rho=float(log[LOG_PREFIX + "rho"][0]),
-        events=int(log[LOG_PREFIX + "events"][0]),
-        positions=pos[disk] + origin,
-        d=float(geometry[0]),
-        period=float(geometry[1]),
-        bed_x=pos[bed, 0] + origin[0],
-        material={
-            "name": name,
-            "eps0": float(mat[0]),
-            "mu": float(mat[1]),
-            "beta0": float(mat[2]),
-            "v0": None if np.isnan(mat[3]) else float(mat[3]),
-            "q": float(mat[4]),
+    tap = int(log[LOG_PREFIX + "tap"][0])
+    material = {
+        "name": name or "custom",
+        "eps0": float(mat[0]),
+        "mu": float(mat[1]),
+        "beta0": float(mat[2]),
+        "v0": None if np.isnan(mat[3]) else float(mat[3]),
+        "q": float(mat[4]),
+    }
+    return packing_from_arrays(
+        pos[disk] + origin, float(geometry[0]), kind="sim", label=f"{prefix} t={tap}",
+        unit=config.SIM_UNIT, period=float(geometry[1]), rho=float(log[LOG_PREFIX + "rho"][0]),
+        frame=tap, bed_x=pos[bed, 0] + origin[0], source=str(path),
+        meta={
+            "xi": float(log[LOG_PREFIX + "xi"][0]),
+            "material": material["name"],
+            "material_params": material,
+            "protocol": _protocol(params),
+            "run_index": int(log[LOG_PREFIX + "run_index"][0]),
+            "seed": int(log[LOG_PREFIX + "seed"][0]),
+            "attempt": int(log[LOG_PREFIX + "attempt"][0]) if LOG_PREFIX + "attempt" in log else 0,
+            "events": int(log[LOG_PREFIX + "events"][0]),
+            "params": params,
         },
-        seed=int(log[LOG_PREFIX + "seed"][0]),
-        run_index=int(log[LOG_PREFIX + "run_index"][0]),
-        params=params,
     )
+
+
+def _protocol(params: dict) -> str:
+    """Short text of a run's protocol from its parameter set (GSD frame 0)."""
+    if params.get("mode") == "match":
+        return (f"matched to ρ = {params.get('target', float('nan')):g} at ξ = "
+                f"{100 * params.get('xi', float('nan')):g} %")
+    sched = params.get("schedule")
+    if sched:
+        return ", ".join(f"{int(t)} taps at {100 * x:g} %" for t, x in sched)
+    return ""
 
 
 def read_packings(path: str | os.PathLike) -> dict[int, np.ndarray]:
     """``{tap: positions}`` of every saved packing (positions shape (N, 2), units of L)."""
-    return {p.tap: p.positions for p in read_trajectory(path)}
+    return {p.frame: p.centers for p in read_trajectory(path)}
+
+
+def read_gsd(
+    path: str | os.PathLike,
+    taps: list[int] | None = None,
+    *,
+    label: str | None = None,
+    all_frames: bool = False,
+) -> list[Packing]:
+    """Read selected packings of a ``simulate`` GSD trajectory, with clear errors (spec §8).
+
+    Parameters
+    ----------
+    path : path-like
+        A finished ``runNNN.gsd``.
+    taps : list of int, optional
+        Tap indices to keep (each must be in the file). Default: the last
+        frame only (the final packing; in density-matching runs the matched
+        one), unless ``all_frames``.
+    label : str, optional
+        Prefix of the labels (default: the file stem); each packing is
+        labelled ``"<prefix> t=<tap>"``.
+    all_frames : bool
+        Return every frame (ignored when ``taps`` is given).
+
+    Returns
+    -------
+    list of Packing
+        As :func:`read_trajectory` returns them.
+
+    Raises
+    ------
+    ValueError
+        When the file is missing, not a GSD file, not a ``simulate``
+        trajectory, or lacks a requested tap.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"{p}: no such GSD file.")
+    try:
+        frames = read_trajectory(p, label=label)
+    except ValueError as exc:
+        raise ValueError(str(exc)) from None
+    except Exception as exc:  # gsd raises RuntimeError/OSError on non-GSD files
+        raise ValueError(f"{p}: not a readable GSD trajectory ({exc}).") from None
+    if not frames:
+        raise ValueError(f"{p}: the trajectory holds no frames.")
+    # in density-matching runs several attempts restart at tap 0; keep the
+    # last frame of each tap (the final attempt)
+    by_tap: dict[int, Packing] = {}
+    for f in frames:
+        by_tap[f.frame] = f
+    if taps is not None:
+        missing = [t for t in taps if t not in by_tap]
+        if missing:
+            have = sorted(by_tap)
+            shown = ", ".join(map(str, have[:12])) + (" ..." if len(have) > 12 else "")
+            raise ValueError(
+                f"{p}: no saved packing at tap(s) {missing}; the file holds taps {shown}."
+            )
+        return [by_tap[t] for t in taps]
+    if all_frames:
+        return [by_tap[t] for t in sorted(by_tap)]
+    return [frames[-1]]

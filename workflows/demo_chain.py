@@ -2,15 +2,15 @@
 
 1. ``detect`` the bundled synthetic scan ``fixtures/scans/lowres_4mm_300dpi.png``
    (4 mm disks at 300 dpi, ~450 disks); its sidecar gives the measuring
-   region and the packing fraction ρ of SPEC §5.
+   region and the packing fraction ρ of spec §5.
 2. Simulate packings of material B (the experiment's stainless-steel-like
    disks, paper §4) tapped at ξ = 3 % until their ρ matches the scan's
-   (``granular.tapping.match_density``), and one of material A for contrast.
+   (``granular.match_density``), and one of material A for contrast.
 3. Run ``compare`` on the detection table and the GSD files: the HTML report
    with the Voronoi maps, P(ζ) overlays, KS/AD/W₁ and the configuration-level
    permutation test.
 
-Run: ``python -m compare.demo_chain --out out/demo`` (about 1-3 minutes on a
+Run: ``python -m workflows.demo_chain --out out/demo`` (about 1-3 minutes on a
 loaded 2-core machine; finished simulations are reused on a second run).
 """
 
@@ -23,10 +23,16 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from compare.cli import main as compare_main
+from compare.detection_table import detection_paths
+from granular.runstore import OutputConflictError, RunFiles
+from granular.tapping import TargetNotReachedError, match_density
+from imaging.cli import main as detect_main
+
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_SCAN = REPO / "fixtures" / "scans" / "lowres_4mm_300dpi.png"
 DEFAULT_DPI = 300.0
-#: Density tolerance of the matched simulations (SPEC §5 ρ; ±0.005 is about the
+#: Density tolerance of the matched simulations (spec §5 ρ; ±0.005 is about the
 #: experiment's quoted uncertainty, paper §4: "±0.01").
 MATCH_TOLERANCE = 0.005
 #: Expansion factor of the matching runs (paper Fig. 6: ξ = 3 %).
@@ -35,7 +41,7 @@ MATCH_XI = 0.03
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="python -m compare.demo_chain",
+        prog="python -m workflows.demo_chain",
         description="Detect a bundled scan, simulate packings matched to its density, and "
                     "compare them (HTML report).")
     p.add_argument("--out", type=Path, default=Path("out/demo"),
@@ -61,15 +67,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = args.out
 
     # 1. detect -------------------------------------------------------------
-    from imaging.cli import main as detect_main
-
     print(f"[1/3] detect {args.scan.name}")
     rc = detect_main([str(args.scan), "--dpi", f"{args.dpi:g}", "--out", str(out / "detect")])
     if rc != 0:
         print("demo: error: detection failed.", file=sys.stderr)
         return 1
-    table = out / "detect" / f"{args.scan.stem}.disks.csv"
-    side = json.loads(table.with_suffix("").with_suffix(".json").read_text(encoding="utf-8"))
+    det = detection_paths(out / "detect", args.scan.stem)
+    table = det["csv"]
+    side = json.loads(det["json"].read_text(encoding="utf-8"))
     rho = side.get("packing_fraction")
     if rho is None:
         print("demo: error: the scan has no measuring region; use a larger scan.", file=sys.stderr)
@@ -77,8 +82,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"      scan density rho = {rho:.4f}")
 
     # 2. simulate -----------------------------------------------------------
-    from granular import tapping
-
     print(f"[2/3] simulate {args.runs} packing(s) of material B (and 1 of A) matched to "
           f"rho = {rho:.4f} ± {MATCH_TOLERANCE} at xi = {100 * MATCH_XI:g} %")
     gsd: list[Path] = []
@@ -89,13 +92,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                       seed=args.seed, run_index=i, out=sim_dir, progress=True)
             try:
                 try:
-                    res = tapping.match_density(rho, **kw)
-                except tapping.OutputConflictError:
+                    res = match_density(rho, **kw)
+                except OutputConflictError:
                     # An earlier demo matched another density (the scan or the
                     # detector changed): the demo owns out/, so start this run afresh.
-                    tapping.RunFiles(sim_dir, f"run{i:03d}").remove()
-                    res = tapping.match_density(rho, **kw)
-            except tapping.TargetNotReachedError as exc:
+                    RunFiles(sim_dir, f"run{i:03d}").remove()
+                    res = match_density(rho, **kw)
+            except TargetNotReachedError as exc:
                 print(f"      {material} run {i}: {exc}")
                 continue
             m = res.matched
@@ -108,8 +111,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
 
     # 3. compare ------------------------------------------------------------
-    from compare.cli import main as compare_main
-
     print("[3/3] compare")
     rc = compare_main([str(table), *map(str, gsd), "--out", str(out / "compare")])
     if rc != 0:
