@@ -68,13 +68,9 @@ import pandas as pd
 from numpy.typing import ArrayLike
 
 from compare import config
+from compare.zeta import zeta_class
 
 __all__ = ["CellNeighbors", "CellStatus", "VoronoiCells", "shape_factors"]
-
-# tolerances as plain module constants, frozen into the Numba kernels
-_CLIP_RTOL = config.CLIP_RTOL
-_EDGE_MERGE_RTOL = config.EDGE_MERGE_RTOL
-_CIRCLE_RTOL = config.CIRCLE_RTOL
 
 
 class CellStatus(enum.IntEnum):
@@ -182,11 +178,14 @@ def _domain_distance(cx, cy, half_window, dom, stop_below):
 
 
 @numba.njit(cache=True)
-def _circle_inside(cx, cy, rad, dom, grid):
-    """True when the circle (cx, cy, rad) lies inside the data domain."""
+def _circle_inside(cx, cy, rad, dom, grid, circle_rtol):
+    """True when the circle (cx, cy, rad) lies inside the data domain.
+
+    The circle may stick out by ``circle_rtol * rad`` (``config.CIRCLE_RTOL``).
+    """
     _, _, _, _, _, _, rad_max, safe, periodic, period = dom
     _, gx0, gy0, cw, ch, nx, ny = grid
-    r_need = rad * (1.0 - _CIRCLE_RTOL)
+    r_need = rad * (1.0 - circle_rtol)
     if r_need > rad_max:
         return False
     # quick acceptance: `safe` holds, per grid cell, a lower bound of the
@@ -251,7 +250,8 @@ def _grid_sort(px, py, gx0, gy0, cw, ch, nx, ny):
 
 
 @numba.njit(cache=True)
-def _clip_cell(p, sx, sy, grid, periodic, period, box, dup_tol2, b0, vx, vy, vg, sv, ox, oy, og):
+def _clip_cell(p, sx, sy, grid, periodic, period, box, dup_tol2, b0, clip_rtol, merge_rtol,
+               vx, vy, vg, sv, ox, oy, og):
     """Voronoi cell of point ``p`` (index into the grid-sorted arrays ``sx, sy``).
 
     Starts from the box and cuts it with the bisectors of the points found ring
@@ -263,7 +263,10 @@ def _clip_cell(p, sx, sy, grid, periodic, period, box, dup_tol2, b0, vx, vy, vg,
     The search starts from a square of half-width ``b0`` around the point
     (typical cells fit in a few spacings, so fewer candidate bisectors cut a
     huge polygon); if the final cell still touches that square it is redone
-    from the full box.
+    from the full box. A vertex within ``clip_rtol * |q - p|`` of the
+    bisector of p and q is not cut (``config.CLIP_RTOL``); consecutive
+    vertices closer than ``merge_rtol`` times the largest vertex distance are
+    merged (``config.EDGE_MERGE_RTOL``).
 
     Returns
     -------
@@ -271,15 +274,16 @@ def _clip_cell(p, sx, sy, grid, periodic, period, box, dup_tol2, b0, vx, vy, vg,
     code 0 ok / 1 buffer overflow / 2 collapsed, index of a duplicate or -1.
     """
     nk, rmax2, code, dupq = _clip_cell_box(p, sx, sy, grid, periodic, period, box, dup_tol2,
-                                           b0, vx, vy, vg, sv, ox, oy, og)
+                                           b0, clip_rtol, merge_rtol, vx, vy, vg, sv, ox, oy, og)
     if code == 3:  # the cell reached the small starting box: redo from the full box
         nk, rmax2, code, dupq = _clip_cell_box(p, sx, sy, grid, periodic, period, box, dup_tol2,
-                                               0.0, vx, vy, vg, sv, ox, oy, og)
+                                               0.0, clip_rtol, merge_rtol, vx, vy, vg, sv, ox, oy,
+                                               og)
     return nk, rmax2, code, dupq
 
 
 @numba.njit(cache=True)
-def _clip_cell_box(p, sx, sy, grid, periodic, period, box, dup_tol2, b0,
+def _clip_cell_box(p, sx, sy, grid, periodic, period, box, dup_tol2, b0, clip_rtol, merge_rtol,
                    vx, vy, vg, sv, ox, oy, og):
     """`_clip_cell` from the full box (b0 = 0) or a square of half-width b0.
 
@@ -389,7 +393,7 @@ def _clip_cell_box(p, sx, sy, grid, periodic, period, box, dup_tol2, b0,
                             continue
                         # cut by the half plane v.w <= |w|^2 / 2
                         hw = 0.5 * d2
-                        eps = _CLIP_RTOL * d2
+                        eps = clip_rtol * d2
                         anyout = False
                         for k in range(n):
                             s = vx[a + k] * wx + vy[a + k] * wy - hw
@@ -442,8 +446,8 @@ def _clip_cell_box(p, sx, sy, grid, periodic, period, box, dup_tol2, b0,
         if 4.0 * rmax2 <= rcov * rcov:
             break  # no farther point can cut the cell: it is final
         r += 1
-    # merge vertices closer than EDGE_MERGE_RTOL * cell size
-    tol2 = _EDGE_MERGE_RTOL * _EDGE_MERGE_RTOL * rmax2
+    # merge vertices closer than merge_rtol * cell size
+    tol2 = merge_rtol * merge_rtol * rmax2
     start = -1
     for k in range(n):
         km = k - 1 if k > 0 else n - 1
@@ -475,9 +479,9 @@ def _clip_cell_box(p, sx, sy, grid, periodic, period, box, dup_tol2, b0,
 
 
 @numba.njit(cache=True)
-def _cells_serial(which, sx, sy, grid, periodic, period, box, dom, dup_tol2, b0, cap, fill,
-                  offsets, area, perim, nsides, flags, dup, overflow,
-                  out_vx, out_vy, out_gen, out_len):
+def _cells_serial(which, sx, sy, grid, periodic, period, box, dom, dup_tol2, b0, clip_rtol,
+                  merge_rtol, circle_rtol, cap, fill, offsets, area, perim, nsides, flags, dup,
+                  overflow, out_vx, out_vy, out_gen, out_len):
     """Area, perimeter, sides and exclusion flags of the cells ``which``.
 
     ``flags`` bit 1: unbounded (touches the box) or collapsed; bit 2: a vertex
@@ -495,7 +499,7 @@ def _cells_serial(which, sx, sy, grid, periodic, period, box, dom, dup_tol2, b0,
     for w in range(which.shape[0]):
         p = which[w]
         n, _, code, dq = _clip_cell(p, sx, sy, grid, periodic, period, box, dup_tol2, b0,
-                                    vx, vy, vg, sv, ox, oy, og)
+                                    clip_rtol, merge_rtol, vx, vy, vg, sv, ox, oy, og)
         if dq >= 0:
             dup[p] = dq
         if code == 1:
@@ -521,7 +525,7 @@ def _cells_serial(which, sx, sy, grid, periodic, period, box, dom, dup_tol2, b0,
         if fl == 0:
             for k in range(n):
                 rho = math.sqrt(ox[k] * ox[k] + oy[k] * oy[k])
-                if not _circle_inside(xp + ox[k], yp + oy[k], rho, dom, grid):
+                if not _circle_inside(xp + ox[k], yp + oy[k], rho, dom, grid, circle_rtol):
                     fl = 2
                     break
         flags[p] = fl
@@ -539,17 +543,17 @@ def _cells_serial(which, sx, sy, grid, periodic, period, box, dom, dup_tol2, b0,
 
 
 @numba.njit(cache=True, parallel=True)
-def _cells_parallel(nchunks, which, sx, sy, grid, periodic, period, box, dom, dup_tol2, b0, cap,
-                    fill, offsets, area, perim, nsides, flags, dup, overflow,
-                    out_vx, out_vy, out_gen, out_len):
+def _cells_parallel(nchunks, which, sx, sy, grid, periodic, period, box, dom, dup_tol2, b0,
+                    clip_rtol, merge_rtol, circle_rtol, cap, fill, offsets, area, perim, nsides,
+                    flags, dup, overflow, out_vx, out_vy, out_gen, out_len):
     """Run `_cells_serial` on ``nchunks`` contiguous chunks of ``which`` in parallel."""
     nw = which.shape[0]
     for c in numba.prange(nchunks):
         lo = (c * nw) // nchunks
         hi = ((c + 1) * nw) // nchunks
-        _cells_serial(which[lo:hi], sx, sy, grid, periodic, period, box, dom, dup_tol2, b0, cap,
-                      fill, offsets, area, perim, nsides, flags, dup, overflow,
-                      out_vx, out_vy, out_gen, out_len)
+        _cells_serial(which[lo:hi], sx, sy, grid, periodic, period, box, dom, dup_tol2, b0,
+                      clip_rtol, merge_rtol, circle_rtol, cap, fill, offsets, area, perim, nsides,
+                      flags, dup, overflow, out_vx, out_vy, out_gen, out_len)
 
 
 @numba.njit(cache=True)
@@ -565,14 +569,14 @@ def _segment_distance(px, py, ax, ay, bx, by):
 
 
 @numba.njit(cache=True)
-def _pool_add(cell, sx, sy, grid, periodic, period, box, bufs, slot, cnt,
+def _pool_add(cell, sx, sy, grid, periodic, period, box, clip_rtol, merge_rtol, bufs, slot, cnt,
               pvx, pvy, pgen, pown, pmark, used):
     """Compute the polygon of ``cell`` into the pool (growing it) unless already there."""
     if slot[cell] != -1:
         return pvx, pvy, pgen, pown, pmark, used
     vx, vy, vg, sv, ox, oy, og = bufs
-    n, _, code, _ = _clip_cell(cell, sx, sy, grid, periodic, period, box, 0.0, 0.0,
-                               vx, vy, vg, sv, ox, oy, og)
+    n, _, code, _ = _clip_cell(cell, sx, sy, grid, periodic, period, box, 0.0, 0.0, clip_rtol,
+                               merge_rtol, vx, vy, vg, sv, ox, oy, og)
     if code != 0:
         slot[cell] = -2
         return pvx, pvy, pgen, pown, pmark, used
@@ -605,7 +609,8 @@ def _pool_add(cell, sx, sy, grid, periodic, period, box, bufs, slot, cnt,
 
 
 @numba.njit(cache=True)
-def _vacuum_flood(seeds, sx, sy, grid, periodic, period, box, alpha, match_tol, cap):
+def _vacuum_flood(seeds, sx, sy, grid, periodic, period, box, alpha, match_tol, clip_rtol,
+                  merge_rtol, cap):
     """Cells reached by the free space connected to the outside (see module doc).
 
     The free space is where a probe disc of radius ``alpha`` fits between the
@@ -632,8 +637,8 @@ def _vacuum_flood(seeds, sx, sy, grid, periodic, period, box, alpha, match_tol, 
     for s in range(seeds.shape[0]):
         cell = seeds[s]
         pvx, pvy, pgen, pown, pmark, used = _pool_add(cell, sx, sy, grid, periodic, period, box,
-                                                      bufs, slot, cnt, pvx, pvy, pgen, pown,
-                                                      pmark, used)
+                                                      clip_rtol, merge_rtol, bufs, slot, cnt,
+                                                      pvx, pvy, pgen, pown, pmark, used)
         base = slot[cell]
         if base < 0:
             continue
@@ -671,8 +676,9 @@ def _vacuum_flood(seeds, sx, sy, grid, periodic, period, box, alpha, match_tol, 
             # the same vertex in the neighbouring cell across that edge
             if g >= 0:
                 pvx, pvy, pgen, pown, pmark, used = _pool_add(g, sx, sy, grid, periodic, period,
-                                                              box, bufs, slot, cnt, pvx, pvy,
-                                                              pgen, pown, pmark, used)
+                                                              box, clip_rtol, merge_rtol, bufs,
+                                                              slot, cnt, pvx, pvy, pgen, pown,
+                                                              pmark, used)
                 gb = slot[g]
                 if gb < 0:
                     continue
@@ -987,6 +993,11 @@ class VoronoiCells:
         self._dom = dom
         self._box = (xmin - pad, xmax + pad, ymin - pad, ymax + pad)
         self._dup_tol = config.DUPLICATE_RTOL * spacing
+        # tolerances of the kernels, read now (not frozen at import) and kept, so
+        # that the lazily computed polygons use the same ones as the scalars
+        self._clip_rtol = float(config.CLIP_RTOL)
+        self._merge_rtol = float(config.EDGE_MERGE_RTOL)
+        self._circle_rtol = float(config.CIRCLE_RTOL)
 
     def _run(self, which: np.ndarray, fill: bool, offsets: np.ndarray,
              outs: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
@@ -1007,7 +1018,8 @@ class VoronoiCells:
             overflow[:] = False
             _cells_parallel(nchunks, pending, self._sx, self._sy, self._grid, periodic, per,
                             self._box, self._dom, self._dup_tol**2,
-                            config.START_BOX_SPACINGS * self.spacing, cap, fill, offsets,
+                            config.START_BOX_SPACINGS * self.spacing, self._clip_rtol,
+                            self._merge_rtol, self._circle_rtol, cap, fill, offsets,
                             area, perim, nsides, flags, dup, overflow, *outs)
             pending = np.flatnonzero(overflow).astype(np.int64)
             cap *= 4
@@ -1043,7 +1055,7 @@ class VoronoiCells:
         touched_s = _vacuum_flood(seeds, self._sx, self._sy, self._grid, periodic,
                                   float(self.period) if periodic else 1.0, self._box,
                                   self.probe_radius, config.VERTEX_MATCH_RTOL * self.spacing,
-                                  cap)
+                                  self._clip_rtol, self._merge_rtol, cap)
         status_s = np.full(n, CellStatus.VALID, dtype=np.int8)
         status_s[touched_s] = CellStatus.SURFACE
         status_s[flags_s != 0] = CellStatus.BOUNDARY
@@ -1150,8 +1162,6 @@ class VoronoiCells:
     # ------------------------------------------------------------ outputs
     def to_dataframe(self) -> pd.DataFrame:
         """One row per point: x, y, area, perimeter, n_sides, zeta, zeta_class, status, valid."""
-        from compare.zeta import zeta_class
-
         names = [s.name.lower() for s in CellStatus]
         return pd.DataFrame(
             {
