@@ -25,7 +25,18 @@ from compare._voronoi_kernels import _safe_grid
 
 @njit(cache=True)
 def _upper_chain(x, y):
-    """Indices of the upper convex chain of points sorted by strictly increasing x."""
+    """Indices of the upper convex chain of points sorted by strictly increasing x.
+
+    Parameters
+    ----------
+    x, y : ndarray, shape (n,)
+        Points, x strictly increasing.
+
+    Returns
+    -------
+    ndarray of int64, shape (k,)
+        Indices of the chain's vertices, left to right (Andrew's monotone chain).
+    """
     n = x.shape[0]
     h = np.empty(n, dtype=np.int64)
     m = 0
@@ -45,7 +56,26 @@ def _upper_chain(x, y):
 
 @njit(cache=True)
 def _grid_sort(px, py, gx0, gy0, cw, ch, nx, ny):
-    """Counting sort of points into grid cells: (cell_start (ncell+1,), order (N,))."""
+    """Counting sort of points into the cells of a uniform grid.
+
+    Parameters
+    ----------
+    px, py : ndarray, shape (N,)
+        Points (units of the points); points outside are put in the nearest cell.
+    gx0, gy0 : float
+        Lower-left corner of the grid.
+    cw, ch : float
+        Cell sides.
+    nx, ny : int
+        Cells per axis.
+
+    Returns
+    -------
+    cell_start : ndarray of int64, shape (nx * ny + 1,)
+        Start of each cell (row-major, ``j * nx + i``) in ``order``.
+    order : ndarray of int64, shape (N,)
+        Point indices sorted by cell (stable within a cell).
+    """
     n = px.shape[0]
     ncell = nx * ny
     cid = np.empty(n, dtype=np.int64)

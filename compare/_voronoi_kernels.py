@@ -59,8 +59,22 @@ from numba import njit, prange
 def _chain_min_distance(cx, cy, half_window, vx, vy, stop_below):
     """Smallest distance of (cx, cy) below the lines of the chain edges.
 
-    Only edges overlapping [cx - half_window, cx + half_window] in x are used.
-    Returns early as soon as a value below ``stop_below`` is found.
+    Parameters
+    ----------
+    cx, cy : float
+        The point (units of the points).
+    half_window : float
+        Only edges overlapping [cx - half_window, cx + half_window] in x are used.
+    vx, vy : ndarray, shape (k,)
+        Vertices of an upper convex chain, x increasing.
+    stop_below : float
+        Return as soon as a value below this is found.
+
+    Returns
+    -------
+    float
+        Minimum signed distance below the supporting lines of those edges
+        (positive below the chain), ``inf`` when no edge overlaps the window.
     """
     n = vx.shape[0]
     i = np.searchsorted(vx, cx - half_window) - 1
@@ -85,12 +99,25 @@ def _chain_min_distance(cx, cy, half_window, vx, vy, stop_below):
 def _domain_distance(cx, cy, half_window, dom, stop_below):
     """Signed distance of a point to the boundary of the (convex) data domain.
 
-    ``dom = (ux, uy, lx, lyn, xlo, xhi, rad_max, safe, periodic, period)``.
-    Positive inside; exact for points inside when the true distance is below
-    ``half_window`` (minimum over the supporting lines of the boundary edges
-    that overlap the window in x), otherwise a value >= min(true, window) is
-    not guaranteed -- callers use a window at least the radius they test.
-    Returns early once the value drops below ``stop_below``.
+    Parameters
+    ----------
+    cx, cy : float
+        The point (units of the points); x is wrapped into the period.
+    half_window : float
+        Half-width in x of the boundary edges used. The value is exact for
+        points inside whose true distance is below ``half_window`` (minimum
+        over the supporting lines of the boundary edges that overlap the
+        window in x); otherwise a value >= min(true, window) is not
+        guaranteed -- callers use a window at least the radius they test.
+    dom : tuple
+        Data domain (module docstring).
+    stop_below : float
+        Return early once the value drops below this.
+
+    Returns
+    -------
+    float
+        Distance to the boundary, positive inside (units of the points).
     """
     ux, uy, lx, lyn, xlo, xhi, _, _, periodic, period = dom
     if periodic:
@@ -113,7 +140,21 @@ def _domain_distance(cx, cy, half_window, dom, stop_below):
 def _circle_inside(cx, cy, rad, dom, grid, circle_rtol):
     """True when the circle (cx, cy, rad) lies inside the data domain.
 
-    The circle may stick out by ``circle_rtol * rad`` (``config.CIRCLE_RTOL``).
+    Parameters
+    ----------
+    cx, cy, rad : float
+        Centre and radius of the circle (units of the points).
+    dom, grid : tuple
+        Data domain and neighbour grid (module docstring); ``dom``'s ``safe``
+        gives a quick acceptance on the grid cell of the centre.
+    circle_rtol : float
+        The circle may stick out by ``circle_rtol * rad``
+        (``config.CIRCLE_RTOL``), so that circles tangent to a straight hull
+        edge are accepted.
+
+    Returns
+    -------
+    bool
     """
     _, _, _, _, _, _, rad_max, safe, periodic, period = dom
     _, gx0, gy0, cw, ch, nx, ny = grid
@@ -138,8 +179,20 @@ def _circle_inside(cx, cy, rad, dom, grid, circle_rtol):
 def _safe_grid(grid, dom, window):
     """Per grid cell, a lower bound of the domain distance over the cell.
 
-    The minimum over the cell's four corners of min(distance, window): exact
-    distances below ``window``, capped at ``window`` (a valid lower bound).
+    Parameters
+    ----------
+    grid, dom : tuple
+        Neighbour grid and data domain (module docstring; ``dom``'s ``safe``
+        is not used).
+    window : float
+        Cap of the stored distances (units of the points).
+
+    Returns
+    -------
+    ndarray, shape (ny, nx)
+        The minimum over the cell's four corners of min(distance, window):
+        exact distances below ``window``, capped at ``window`` (a valid lower
+        bound, since the distance to the boundary of a convex set is concave).
     """
     _, gx0, gy0, cw, ch, nx, ny = grid
     corner = np.empty((ny + 1, nx + 1))
@@ -157,7 +210,21 @@ def _safe_grid(grid, dom, window):
 
 @njit(cache=True)
 def _points_inside(x, y, w, dom, grid):
-    """True for points farther than ``w`` from the data-domain boundary."""
+    """True for points farther than ``w`` from the data-domain boundary.
+
+    Parameters
+    ----------
+    x, y : ndarray, shape (N,)
+        The points (units of the points).
+    w : float
+        Distance from the boundary (``exclude_within``).
+    dom, grid : tuple
+        Data domain and neighbour grid (module docstring).
+
+    Returns
+    -------
+    ndarray of bool, shape (N,)
+    """
     out = np.empty(x.shape[0], dtype=np.bool_)
     for k in range(x.shape[0]):
         out[k] = _domain_distance(x[k], y[k], w, dom, w) >= w
@@ -174,22 +241,52 @@ def _clip_cell(p, sx, sy, grid, periodic, period, box, dup_tol2, b0, clip_rtol, 
 
     Starts from the box and cuts it with the bisectors of the points found ring
     by ring on the grid, until the searched disc has twice the radius of the
-    cell's farthest vertex. Writes the merged polygon, relative to the point,
-    counter-clockwise, into ``ox, oy``; ``og[k]`` is the point across the edge
-    from vertex k to vertex k+1 (-1: box edge).
+    cell's farthest vertex. The search starts from a square of half-width
+    ``b0`` around the point (typical cells fit in a few spacings, so fewer
+    candidate bisectors cut a huge polygon); if the final cell still touches
+    that square it is redone from the full box.
 
-    The search starts from a square of half-width ``b0`` around the point
-    (typical cells fit in a few spacings, so fewer candidate bisectors cut a
-    huge polygon); if the final cell still touches that square it is redone
-    from the full box. A vertex within ``clip_rtol * |q - p|`` of the
-    bisector of p and q is not cut (``config.CLIP_RTOL``); consecutive
-    vertices closer than ``merge_rtol`` times the largest vertex distance are
-    merged (``config.EDGE_MERGE_RTOL``).
+    Parameters
+    ----------
+    p : int
+        Index of the point in ``sx, sy``.
+    sx, sy : ndarray, shape (N,)
+        Points sorted by grid cell (wrapped into the period).
+    grid, box : tuple
+        Neighbour grid and starting box (module docstring).
+    periodic : bool
+    period : float
+        Box width (unused when not periodic).
+    dup_tol2 : float
+        Squared duplicate distance: closer points are reported, not used.
+    b0 : float
+        Half-width of the small starting square; 0 for the full box.
+    clip_rtol : float
+        A vertex within ``clip_rtol * |q - p|`` of the bisector of p and q is
+        not cut (``config.CLIP_RTOL``).
+    merge_rtol : float
+        Consecutive vertices closer than ``merge_rtol`` times the largest
+        vertex distance are merged (``config.EDGE_MERGE_RTOL``).
+    vx, vy : ndarray, shape (2 * cap,)
+    vg : ndarray of int64, shape (2 * cap,)
+    sv : ndarray, shape (cap,)
+        Work buffers.
+    ox, oy : ndarray, shape (cap,)
+        Output: the merged polygon relative to the point, counter-clockwise.
+    og : ndarray of int64, shape (cap,)
+        Output: ``og[k]`` is the point across the edge from vertex k to vertex
+        k+1 (-1: box edge).
 
     Returns
     -------
-    (n, rmax2, code, dup) : n vertices, squared largest vertex distance,
-    code 0 ok / 1 buffer overflow / 2 collapsed, index of a duplicate or -1.
+    n : int
+        Number of vertices written.
+    rmax2 : float
+        Squared largest vertex distance.
+    code : int
+        0 ok, 1 buffer overflow (retry with a larger ``cap``), 2 collapsed.
+    dup : int
+        Index of a duplicate of ``p`` in ``sx, sy``, or -1.
     """
     nk, rmax2, code, dupq = _clip_cell_box(p, sx, sy, grid, periodic, period, box, dup_tol2,
                                            b0, clip_rtol, merge_rtol, vx, vy, vg, sv, ox, oy, og)
@@ -205,10 +302,11 @@ def _clip_cell_box(p, sx, sy, grid, periodic, period, box, dup_tol2, b0, clip_rt
                    vx, vy, vg, sv, ox, oy, og):
     """`_clip_cell` from the full box (b0 = 0) or a square of half-width b0.
 
-    Returns code 3 when a polygon edge still lies on the small square. The
-    polygon lives in one half of the double-size buffers ``vx, vy, vg``
-    (offset ``a``) and is cut into the other half (offset ``b``); swapping
-    offsets instead of arrays avoids reference counting in the hot loop.
+    Same parameters and returns as `_clip_cell`, and code 3 when a polygon
+    edge still lies on the small square. The polygon lives in one half of the
+    double-size buffers ``vx, vy, vg`` (offset ``a``) and is cut into the
+    other half (offset ``b``); swapping offsets instead of arrays avoids
+    reference counting in the hot loop.
     """
     cell_start, gx0, gy0, cw, ch, nx, ny = grid
     bx0, bx1, by0, by1 = box
@@ -405,10 +503,40 @@ def _cells_serial(which, sx, sy, grid, periodic, period, box, dom, dup_tol2, b0,
                   overflow, out_vx, out_vy, out_gen, out_len):
     """Area, perimeter, sides and exclusion flags of the cells ``which``.
 
-    ``flags`` bit 1: unbounded (touches the box) or collapsed; bit 2: a vertex
-    circle leaves the data domain. With ``fill``, also writes vertices
-    (absolute, around the wrapped point), edge neighbours and edge lengths at
-    ``offsets[p]``.
+    Parameters
+    ----------
+    which : ndarray of int64, shape (M,)
+        Indices into ``sx, sy`` of the cells to compute.
+    sx, sy, grid, periodic, period, box, dup_tol2, b0, clip_rtol, merge_rtol
+        As in `_clip_cell`.
+    dom : tuple
+        Data domain (module docstring).
+    circle_rtol : float
+        Tolerance of the vertex-circle test, see `_circle_inside`.
+    cap : int
+        Vertex capacity of the polygon buffers.
+    fill : bool
+        Also write vertices, neighbours and edge lengths.
+    offsets : ndarray of int64, shape (N + 1,)
+        With ``fill``: start of each cell's block in the ``out_*`` arrays.
+    area, perim : ndarray, shape (N,)
+        Output: area (units²) and perimeter (units), NaN for collapsed cells.
+    nsides : ndarray of int64, shape (N,)
+        Output: number of vertices (0 for collapsed cells).
+    flags : ndarray of int8, shape (N,)
+        Output: 0 valid; 1 unbounded (touches the box) or collapsed; 2 a
+        vertex circle leaves the data domain.
+    dup : ndarray of int64, shape (N,)
+        Output: index of a duplicate point, left unchanged when none.
+    overflow : ndarray of bool, shape (N,)
+        Output: True where the polygon buffer was too small (area, perimeter,
+        sides and flags of that cell are not written).
+    out_vx, out_vy : ndarray, shape (K,)
+        With ``fill``: vertices (absolute, around the wrapped point).
+    out_gen : ndarray of int64, shape (K,)
+        With ``fill``: neighbour across each edge (-1: box edge).
+    out_len : ndarray, shape (K,)
+        With ``fill``: length of each edge (units).
     """
     vx = np.empty(2 * cap)
     vy = np.empty(2 * cap)
@@ -467,7 +595,11 @@ def _cells_serial(which, sx, sy, grid, periodic, period, box, dom, dup_tol2, b0,
 def _cells_parallel(nchunks, which, sx, sy, grid, periodic, period, box, dom, dup_tol2, b0,
                     clip_rtol, merge_rtol, circle_rtol, cap, fill, offsets, area, perim, nsides,
                     flags, dup, overflow, out_vx, out_vy, out_gen, out_len):
-    """Run `_cells_serial` on ``nchunks`` contiguous chunks of ``which`` in parallel."""
+    """Run `_cells_serial` on ``nchunks`` contiguous chunks of ``which`` in parallel.
+
+    ``nchunks`` (int) is the number of chunks; the other arguments are those
+    of `_cells_serial`. Chunks write disjoint entries of the outputs.
+    """
     nw = which.shape[0]
     for c in prange(nchunks):
         lo = (c * nw) // nchunks
@@ -482,7 +614,12 @@ def _cells_parallel(nchunks, which, sx, sy, grid, periodic, period, box, dom, du
 # ==========================================================================
 @njit(cache=True)
 def _push(stack, top, value):
-    """Push ``value`` on an int64 stack of ``top`` entries, doubling it when full."""
+    """Push ``value`` on an int64 stack of ``top`` entries, doubling it when full.
+
+    Returns
+    -------
+    (stack, top) : the (possibly new) stack array and the new number of entries.
+    """
     if top == stack.shape[0]:
         grown = np.empty(2 * top, dtype=np.int64)
         grown[:top] = stack
@@ -493,7 +630,7 @@ def _push(stack, top, value):
 
 @njit(cache=True)
 def _segment_distance(px, py, ax, ay, bx, by):
-    """Distance from (px, py) to the segment from (ax, ay) to (bx, by)."""
+    """Distance from (px, py) to the segment from (ax, ay) to (bx, by), same units."""
     ex = bx - ax
     ey = by - ay
     l2 = ex * ex + ey * ey
@@ -506,7 +643,36 @@ def _segment_distance(px, py, ax, ay, bx, by):
 @njit(cache=True)
 def _pool_add(cell, sx, sy, grid, periodic, period, box, clip_rtol, merge_rtol, bufs, slot, cnt,
               pvx, pvy, pgen, pown, pmark, used):
-    """Compute the polygon of ``cell`` into the pool (growing it) unless already there."""
+    """Compute the polygon of ``cell`` into the pool (growing it) unless already there.
+
+    Parameters
+    ----------
+    cell : int
+        Index into ``sx, sy``.
+    sx, sy, grid, periodic, period, box, clip_rtol, merge_rtol
+        As in `_clip_cell`.
+    bufs : tuple of ndarray
+        The work buffers ``(vx, vy, vg, sv, ox, oy, og)`` of `_clip_cell`.
+    slot : ndarray of int64, shape (N,)
+        Start of each cell's vertices in the pool; -1 not yet computed, -2
+        failed (overflow or collapsed: the cell is not flooded).
+    cnt : ndarray of int64, shape (N,)
+        Number of vertices of each pooled cell.
+    pvx, pvy : ndarray, shape (P,)
+        Pool of absolute vertex coordinates.
+    pgen, pown : ndarray of int64, shape (P,)
+        Neighbour across the edge after each vertex (-1: box edge), and the
+        cell the vertex belongs to.
+    pmark : ndarray of bool, shape (P,)
+        Vertex reached by the flood.
+    used : int
+        Number of pool entries in use.
+
+    Returns
+    -------
+    (pvx, pvy, pgen, pown, pmark, used)
+        The pool arrays (new ones when grown) and the new number in use.
+    """
     if slot[cell] != -1:
         return pvx, pvy, pgen, pown, pmark, used
     vx, vy, vg, sv, ox, oy, og = bufs
@@ -546,7 +712,7 @@ def _pool_add(cell, sx, sy, grid, periodic, period, box, clip_rtol, merge_rtol, 
 @njit(cache=True)
 def _vacuum_flood(seeds, sx, sy, grid, periodic, period, box, alpha, match_tol, clip_rtol,
                   merge_rtol, cap):
-    """Cells reached by the free space connected to the outside (see module doc).
+    """Cells reached by the free space connected to the outside.
 
     The free space is where a probe disc of radius ``alpha`` fits between the
     points (distance >= alpha from all of them). It retracts onto the part of
@@ -554,7 +720,27 @@ def _vacuum_flood(seeds, sx, sy, grid, periodic, period, box, alpha, match_tol, 
     graph: from the corners on the box edges (outside the data, clearance >=
     box pad >= alpha) along Voronoi edges whose whole length keeps the probe
     clear, and across cells through shared vertices. Polygons are computed
-    only for the cells reached. Returns a bool per (sorted) point.
+    only for the cells reached.
+
+    Parameters
+    ----------
+    seeds : ndarray of int64, shape (S,)
+        Indices into ``sx, sy`` of the cells flagged unbounded or collapsed
+        (flag 1 of `_cells_serial`), where the flood starts.
+    sx, sy, grid, periodic, period, box, clip_rtol, merge_rtol
+        As in `_clip_cell`.
+    alpha : float
+        Probe radius (units of the points).
+    match_tol : float
+        Two vertices of neighbouring cells closer than this are the same
+        Voronoi vertex (units of the points).
+    cap : int
+        Vertex capacity of the polygon buffers.
+
+    Returns
+    -------
+    ndarray of bool, shape (N,)
+        True for the cells (sorted order) that the free space reaches.
     """
     npts = sx.shape[0]
     bufs = (np.empty(2 * cap), np.empty(2 * cap), np.empty(2 * cap, dtype=np.int64),
