@@ -3,8 +3,12 @@ invariants, the exclusion rules and input validation (issue 2, SPEC §6)."""
 
 from __future__ import annotations
 
+import builtins
+import dis
 import math
+import types
 
+import numba
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -12,7 +16,7 @@ from hypothesis import strategies as st
 from scipy.spatial import ConvexHull, Voronoi
 
 import compare
-from compare import config
+from compare import _voronoi_domain, _voronoi_kernels, config
 from compare.voronoi import CellStatus
 
 HEX = 2.0 * math.sqrt(3.0) / math.pi
@@ -485,3 +489,92 @@ def test_bad_input_raises_valueerror_naming_it(points, kwargs, match):
         compare.VoronoiCells(points, **kwargs)
     with pytest.raises(ValueError, match=match):
         compare.shape_factors(points, **kwargs)
+
+
+# --------------------------------------------------------------------------
+# tolerances reach the kernels when called; kernels read no constants
+# --------------------------------------------------------------------------
+def _jittered_square_lattice() -> np.ndarray:
+    """10 x 10 square lattice, period 10, moved by ~1e-7: cells with edges ~1e-7 long."""
+    rng = np.random.default_rng(0)
+    return square_lattice(10, 10) + 1e-7 * rng.standard_normal((100, 2))
+
+
+def test_edge_merge_tolerance_is_read_from_config_when_called(monkeypatch):
+    pts = _jittered_square_lattice()
+    default = compare.VoronoiCells(pts, period=10.0)
+    assert default.n_sides[default.valid].max() > 4  # the short edges are kept
+    monkeypatch.setattr(config, "EDGE_MERGE_RTOL", 1e-4)
+    merged = compare.VoronoiCells(pts, period=10.0)
+    assert np.all(merged.n_sides[merged.valid] == 4)
+    # the polygons, computed later, use the tolerance the cells were built with
+    monkeypatch.setattr(config, "EDGE_MERGE_RTOL", 1e-9)
+    assert np.all(merged.neighbors.counts[merged.valid] == 4)
+
+
+def test_clip_and_circle_tolerances_are_read_from_config_when_called(monkeypatch):
+    pts = _jittered_square_lattice()
+    default = compare.VoronoiCells(pts, period=10.0)
+    monkeypatch.setattr(config, "CLIP_RTOL", 1e-5)  # vertices 1e-7 off a bisector: not cut
+    assert compare.VoronoiCells(pts, period=10.0).n_sides.sum() < default.n_sides.sum()
+    monkeypatch.setattr(config, "CLIP_RTOL", 1e-12)
+    monkeypatch.setattr(config, "CIRCLE_RTOL", 0.5)  # vertex circles may stick out by half
+    assert compare.VoronoiCells(pts, period=10.0).valid.sum() > default.valid.sum()
+
+
+def _kernel_global_problems(module: types.ModuleType) -> list[str]:
+    """Globals read by the @njit kernels defined in ``module`` that are not allowed.
+
+    Allowed: modules (np, math), builtins, numba's prange and kernels defined in
+    the same file. A constant would be frozen into the on-disk cache; a kernel
+    from another file would be too, since Numba's cache does not notice edits
+    of other files.
+    """
+    problems = []
+    for name, fn in vars(module).items():
+        if not numba.extending.is_jitted(fn) or fn.py_func.__module__ != module.__name__:
+            continue
+        code = fn.py_func.__code__
+        for ins in dis.get_instructions(code):
+            if ins.opname not in ("LOAD_GLOBAL", "LOAD_NAME"):
+                continue
+            g = ins.argval
+            if g in fn.py_func.__globals__:
+                value = fn.py_func.__globals__[g]
+            elif hasattr(builtins, g):
+                continue
+            else:
+                problems.append(f"{name} reads undefined global {g}")
+                continue
+            if isinstance(value, types.ModuleType) or value is numba.prange:
+                continue
+            if numba.extending.is_jitted(value):
+                if value.py_func.__code__.co_filename != code.co_filename:
+                    problems.append(f"{name} calls {g}, a kernel of another file")
+                continue
+            problems.append(f"{name} reads global {g} = {value!r}")
+    return problems
+
+
+@pytest.mark.parametrize("module", [_voronoi_kernels, _voronoi_domain])
+def test_kernels_read_no_module_constants_and_call_only_kernels_of_their_file(module):
+    assert _kernel_global_problems(module) == []
+
+
+def test_kernel_global_check_catches_a_constant_and_a_foreign_kernel():
+    mod = types.ModuleType("fake_kernels")
+    exec(
+        "import numba\n"
+        "from compare._voronoi_kernels import _push\n"
+        "TOL = 1e-9\n"
+        "@numba.njit\n"
+        "def k(x):\n"
+        "    return x * TOL\n"
+        "@numba.njit\n"
+        "def j(s):\n"
+        "    return _push(s, 0, 1)\n",
+        mod.__dict__,
+    )
+    problems = _kernel_global_problems(mod)
+    assert any("reads global TOL" in p for p in problems)
+    assert any("calls _push, a kernel of another file" in p for p in problems)
