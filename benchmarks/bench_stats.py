@@ -3,9 +3,9 @@
 Run: ``.venv/bin/python benchmarks/bench_stats.py [--quick]``
 
 1. Configuration-level permutation test: the batched CDF-difference kernel of
-   ``compare.stats`` against recomputing the KS statistic (sort + searchsorted,
-   as scipy.stats.ks_2samp does) on the pooled cells of every labeling (the
-   callable path), per labeling.
+   ``compare.stats_configurations`` against recomputing the KS statistic (sort
+   + searchsorted, as scipy.stats.ks_2samp does) on the pooled cells of every
+   labeling (the callable path), per labeling.
 2. Mittag-Leffler E_α(−x): the vectorised tanh-sinh quadrature against
    ``scipy.integrate.quad`` of the same integral point by point, per point,
    with the largest relative difference between the two.
