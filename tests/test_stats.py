@@ -7,14 +7,18 @@ while the pooled-cell KS test rejects far more often than its nominal 5 %.
 
 from __future__ import annotations
 
+import builtins
+import dis
 import math
+import types
 
+import numba
 import numpy as np
 import pytest
 from scipy import ndimage
 from scipy import stats as sps
 
-from compare import stats
+from compare import stats, stats_configurations
 from compare.zeta import zeta_distribution
 
 # ---------------------------------------------------------------------------
@@ -431,3 +435,28 @@ def test_bootstrap_band_bad_input():
         stats.bootstrap_band([z, z], level=0.0)
     with pytest.raises(ValueError, match="bin"):
         stats.bootstrap_band([z, z], bins=np.array([1.2, 1.1]))
+
+
+# ---------------------------------------------------------------------------
+# Kernels: no constants frozen into Numba's on-disk cache
+# ---------------------------------------------------------------------------
+
+
+def test_permutation_kernel_reads_only_modules_builtins_and_its_own_files_kernels():
+    mod = stats_configurations
+    kernels = [f for f in vars(mod).values()
+               if numba.extending.is_jitted(f) and f.py_func.__module__ == mod.__name__]
+    assert kernels
+    for fn in kernels:
+        for ins in dis.get_instructions(fn.py_func):
+            if ins.opname != "LOAD_GLOBAL":
+                continue
+            name = ins.argval
+            if name not in fn.py_func.__globals__:
+                assert hasattr(builtins, name), name
+                continue
+            value = fn.py_func.__globals__[name]
+            if numba.extending.is_jitted(value):
+                assert value.py_func.__code__.co_filename == fn.py_func.__code__.co_filename
+            else:
+                assert isinstance(value, types.ModuleType), f"{fn.__name__} reads {name}"
