@@ -61,6 +61,7 @@ def _finite_1d(values, name: str) -> np.ndarray:
 
 
 def _is_config_list(sample) -> bool:
+    """True for a non-empty list or tuple of arrays (one per configuration)."""
     return isinstance(sample, (list, tuple)) and len(sample) > 0 and all(
         np.ndim(c) >= 1 for c in sample
     )
@@ -102,12 +103,14 @@ def _configs(configs, name: str, min_configs: int = 2) -> list[np.ndarray]:
 
 
 def _positive_int(value, name: str) -> int:
+    """``value`` as an int >= 1 (bools and floats rejected)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise ValueError(f"{name} must be a positive integer, got {value!r}.")
     return int(value)
 
 
 def _level(level) -> float:
+    """Two-sided confidence level as a float in (0, 1)."""
     try:
         lv = float(level)
     except (TypeError, ValueError):

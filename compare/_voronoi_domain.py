@@ -100,7 +100,27 @@ def _grid_sort(px, py, gx0, gy0, cw, ch, nx, ny):
 
 
 class _DomainGrid(NamedTuple):
-    """What the kernels need to know about a point set, built once per `VoronoiCells`."""
+    """What the kernels need to know about a point set, built once per `VoronoiCells`.
+
+    Attributes
+    ----------
+    x, y : ndarray, shape (N,)
+        The points in the caller's order, x wrapped into [0, period).
+    order : ndarray of int64, shape (N,)
+        ``order[k]`` is the caller's index of the k-th grid-sorted point.
+    sx, sy : ndarray, shape (N,)
+        ``x[order]``, ``y[order]``.
+    grid, dom, box : tuple
+        Neighbour grid, data domain and starting box (records described in
+        `compare._voronoi_kernels`).
+    spacing : float
+        Mean spacing sqrt(domain area / N), units of the points.
+    probe_radius : float
+        Free-space probe radius, units of the points.
+    dup_tol : float
+        Points closer than this are duplicates (``config.DUPLICATE_RTOL``
+        spacings), units of the points.
+    """
 
     x: np.ndarray
     y: np.ndarray
@@ -117,7 +137,27 @@ class _DomainGrid(NamedTuple):
 
 def _domain_and_grid(points: np.ndarray, period: float | None,
                      probe: float | None) -> _DomainGrid:
-    """Data domain, neighbour grid and starting box of validated ``points``."""
+    """Data domain, neighbour grid and starting box of validated ``points``.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 2)
+        Validated points (finite, N >= 3), any length unit.
+    period : float or None
+        Box width of an x-periodic box, or ``None`` (open point set).
+    probe : float or None
+        Probe radius, units of the points; ``None`` for
+        ``config.PROBE_SPACINGS`` mean spacings.
+
+    Returns
+    -------
+    _DomainGrid
+
+    Raises
+    ------
+    ValueError
+        When all points are collinear (every cell unbounded).
+    """
     pts = points
     n = pts.shape[0]
     x = pts[:, 0].copy()

@@ -68,10 +68,26 @@ class PermutationResult(_AsDict):
 def _cdf_distance_kernel(labels, owner, run_last, gap_after, sizes, want_w1):  # pragma: no cover
     """KS or W₁ between the pooled groups of every labeling, one pass each.
 
-    labels : uint8 (L, C), 1 = configuration in group a; owner : int64 (N,),
-    configuration of each sorted cell; run_last : bool (N,), last cell of a run
-    of equal values; gap_after : float64 (N,), distance to the next distinct
-    value at run ends (0 elsewhere and at the end); sizes : float64 (C,).
+    Parameters
+    ----------
+    labels : ndarray of uint8, shape (L, C)
+        One labeling of the C configurations per row, 1 = in group a.
+    owner : ndarray of int64, shape (N,)
+        Configuration of each cell, cells sorted by ζ.
+    run_last : ndarray of bool, shape (N,)
+        True for the last cell of a run of equal ζ values.
+    gap_after : ndarray of float64, shape (N,)
+        At run ends the distance to the next distinct ζ value (ζ units); 0
+        elsewhere and at the last cell.
+    sizes : ndarray of float64, shape (C,)
+        Number of cells of each configuration.
+    want_w1 : bool
+        Return W₁ instead of the KS distance.
+
+    Returns
+    -------
+    ndarray of float64, shape (L,)
+        KS distance (dimensionless) or W₁ (ζ units) of every labeling.
     """
     n_lab, n_cfg = labels.shape
     total = 0.0

@@ -100,6 +100,7 @@ class CellStatus(enum.IntEnum):
 # Validation
 # ==========================================================================
 def _as_points(points: ArrayLike) -> np.ndarray:
+    """A float64 copy of ``points``, shape (N, 2) with N >= 3, all finite."""
     try:
         pts = np.array(points, dtype=np.float64, copy=True)
     except (TypeError, ValueError) as exc:
@@ -120,6 +121,7 @@ def _as_points(points: ArrayLike) -> np.ndarray:
 
 
 def _as_period(period, pts: np.ndarray) -> float | None:
+    """``None`` or a finite positive box width at least the x-spread of ``pts``."""
     if period is None:
         return None
     try:
@@ -139,6 +141,7 @@ def _as_period(period, pts: np.ndarray) -> float | None:
 
 
 def _as_distance(value, name: str, allow_zero: bool) -> float:
+    """A finite distance, >= 0 (``allow_zero``) or > 0, as float."""
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -150,6 +153,7 @@ def _as_distance(value, name: str, allow_zero: bool) -> float:
 
 
 def _as_region(region) -> tuple[float, float, float, float] | None:
+    """``None`` or four finite floats (x0, x1, y0, y1) with x0 < x1, y0 < y1."""
     if region is None:
         return None
     try:
@@ -305,6 +309,7 @@ class VoronoiCells:
 
     # ------------------------------------------------------------------ setup
     def _setup(self, probe: float | None) -> None:
+        """Domain, grid and the kernels' tolerances, read from `compare.config` now."""
         d = _domain_and_grid(self.points, self.period, probe)
         self.spacing = d.spacing
         self.probe_radius = d.probe_radius
@@ -367,6 +372,7 @@ class VoronoiCells:
         return (np.empty(1), np.empty(1), np.empty(1, dtype=np.int64), np.empty(1))
 
     def _compute_scalars(self) -> None:
+        """Area, perimeter, sides, status and ζ of every cell (caller's order)."""
         n = self.points.shape[0]
         which = np.arange(n, dtype=np.int64)
         area_s, perim_s, nsides_s, flags_s = self._run(which, False, np.zeros(1, np.int64),
