@@ -7,7 +7,7 @@ Prints, in one run on this machine:
    collisions per second (goal >= 2e6), against a naive O(N²)-per-event
    next-collision search measured in the same run at small N (the baseline);
 3. settling 1000 disks of material B after a ξ = 3 % tap (expansion y' = (1+ξ) y
-   and random velocities as in SPEC §4, drawn locally here): median wall time
+   and random velocities as in spec §4, drawn locally here): median wall time
    per settle (goal <= 0.5 s) and events per settle, and its cost per event
    relative to the elastic gas;
 4. cost per event of the elastic gas for N = 1000 ... 16000 at φ = 0.5 (goal:
@@ -136,7 +136,7 @@ def naive_rate(n: int, n_coll: int):
 
 
 def tap_state(pos, xi, material, d, rng):
-    """SPEC §4 tap: y' = (1 + ξ) y; v, ω uniform in ±2 v_T, ±2 ω_T with
+    """spec §4 tap: y' = (1 + ξ) y; v, ω uniform in ±2 v_T, ±2 ω_T with
     ⟨ΔE_p⟩ = m g ξ ⟨y⟩; zero total momentum.  (Local draw for the benchmark; the
     official one is the tapping layer's.)"""
     n = len(pos)

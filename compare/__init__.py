@@ -1,13 +1,13 @@
 """Shared analysis of scanned and simulated 2D packings: Voronoi cells, ζ, P(ζ), ρ.
 
-Public API (SPEC §5, §6):
+Public API (spec §5, §6):
 
 - `shape_factors` -- ζ = C²/(4πS) of each point's Voronoi cell, NaN if excluded;
 - `VoronoiCells` -- compute class with area, perimeter, sides, ζ, neighbours, polygons;
 - `zeta_class` -- paper Table 1 classes G1..G8 as 1..8 (0 for NaN);
 - `zeta_distribution` -- P(ζ) normalised to unit integral, with counts;
-- `packing_fraction` -- exact area fraction of disks in a rectangle (SPEC §5);
-- statistics (SPEC §7; :mod:`compare.stats`) -- `ks_test`, `anderson_darling`,
+- `packing_fraction` -- exact area fraction of disks in a rectangle (spec §5);
+- statistics (spec §7; :mod:`compare.stats`) -- `ks_test`, `anderson_darling`,
   `wasserstein` on pooled cells, `permutation_test_configurations` over whole
   packings, `block_bootstrap` for one scan, `bootstrap_band` for P(ζ);
 - compaction laws (:mod:`compare.compaction`) -- `fit_compaction`, `fit_all`

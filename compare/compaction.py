@@ -1,7 +1,7 @@
 """Fits of the compaction curve ρ(t) with the classical relaxation laws.
 
 t is the tap number (t > 0, dimensionless) and ρ the packing fraction
-(SPEC §5). Three laws are fitted, each with four parameters:
+(spec §5). Three laws are fitted, each with four parameters:
 
 - ``"inverse_log"``: ρ_∞ − Δρ / (1 + B ln(1 + t/τ))
   (Knight et al., Phys. Rev. E 51, 3957 (1995));

@@ -1,6 +1,6 @@
 """Constants and tolerances of the shared analysis (`compare`).
 
-Every value is named and says where it comes from: a SPEC section, an equation
+Every value is named and says where it comes from: a section of the spec (docs/spec.md), an equation
 of Živković et al., Granular Matter 2011 ("the paper"), or a choice of ours
 (marked **(ours)**) with the reason. One module for the whole package: the
 Voronoi/ζ analysis, the statistics and the comparison command.
@@ -37,9 +37,9 @@ HEX_CLOSE_PACKING: float = math.pi / (2.0 * math.sqrt(3.0))
 
 
 # --------------------------------------------------------------------------
-# Shape-factor classes (paper Table 1, SPEC §6)
+# Shape-factor classes (paper Table 1, spec §6)
 # --------------------------------------------------------------------------
-#: Upper edges of classes G1..G7 in ζ = C²/(4πS) (paper Table 1, SPEC §6).
+#: Upper edges of classes G1..G7 in ζ = C²/(4πS) (paper Table 1, spec §6).
 #: G1: ζ < 1.108, G2: 1.108 <= ζ < 1.125, ..., G7: 1.160 <= ζ < 1.250,
 #: G8: ζ >= 1.250. The paper writes strict inequalities on both sides and is
 #: silent about values exactly on an edge; we put an edge value in the upper
@@ -49,7 +49,7 @@ ZETA_CLASS_EDGES: tuple[float, ...] = (1.108, 1.125, 1.130, 1.135, 1.140, 1.160,
 #: Class labels, index k-1 for class Gk (paper Table 1).
 ZETA_CLASS_NAMES: tuple[str, ...] = ("G1", "G2", "G3", "G4", "G5", "G6", "G7", "G8")
 
-#: Colour of each class in the Voronoi maps (paper Table 1 / Fig. 1, SPEC §6),
+#: Colour of each class in the Voronoi maps (paper Table 1 / Fig. 1, spec §6),
 #: as matplotlib colour names.
 ZETA_CLASS_COLORS: tuple[str, ...] = (
     "yellow",
@@ -73,12 +73,12 @@ EXCLUDED_HATCH: str = "////"
 
 
 # --------------------------------------------------------------------------
-# Regular-polygon reference values (paper §3 after Eq. (1), SPEC §6)
+# Regular-polygon reference values (paper §3 after Eq. (1), spec §6)
 # --------------------------------------------------------------------------
 def zeta_regular_polygon(n_sides: int) -> float:
     """Shape factor of a regular polygon with ``n_sides`` sides, (N/π) tan(π/N).
 
-    Paper §3 after Eq. (1) and SPEC §6; it is the lower bound of ζ over all
+    Paper §3 after Eq. (1) and spec §6; it is the lower bound of ζ over all
     polygons with that many sides.
     """
     if n_sides < 3:
@@ -86,22 +86,20 @@ def zeta_regular_polygon(n_sides: int) -> float:
     return n_sides / math.pi * math.tan(math.pi / n_sides)
 
 
-#: Regular hexagon, 2√3/π = 1.10266 (SPEC §6). The paper's text prints
+#: Regular hexagon, 2√3/π = 1.10266 (spec §6). The paper's text prints
 #: "6/√3π² ≈ 1.103"; the value 1.103 agrees with 2√3/π, the formula is a typo.
 ZETA_HEXAGON: float = 2.0 * math.sqrt(3.0) / math.pi
-#: Square, 4/π = 1.27324 (paper §3, SPEC §6).
+#: Square, 4/π = 1.27324 (paper §3, spec §6).
 ZETA_SQUARE: float = 4.0 / math.pi
 #: Regular pentagon, (5/π) tan(π/5) = 1.15633 (paper §3; the paper's "π/5 tan(π/5)" is a typo).
 ZETA_PENTAGON: float = 5.0 / math.pi * math.tan(math.pi / 5.0)
-#: Equilateral triangle, (3/π) tan(π/3) = 1.65399 (formula of paper §3).
-ZETA_TRIANGLE: float = 3.0 / math.pi * math.tan(math.pi / 3.0)
 
 
 # --------------------------------------------------------------------------
-# Cell exclusion (SPEC §6)
+# Cell exclusion (spec §6)
 # --------------------------------------------------------------------------
 #: Experiments: cells of disks closer than this many diameters to the edge of
-#: the measuring region are excluded (SPEC §6: "cells of disks within 2 d of the
+#: the measuring region are excluded (spec §6: "cells of disks within 2 d of the
 #: region's edge"). Multiply by the disk diameter to get `exclude_within`.
 EXPERIMENT_EXCLUDE_DIAMETERS: float = 2.0
 
@@ -149,7 +147,7 @@ BOX_PAD_SPACINGS: float = 2.0
 
 
 # --------------------------------------------------------------------------
-# P(ζ) histogram (SPEC §6: "P(ζ) is normalised to unit integral")
+# P(ζ) histogram (spec §6: "P(ζ) is normalised to unit integral")
 # --------------------------------------------------------------------------
 #: Default bin width of P(ζ) **(ours)**: 0.005 resolves the class edges of
 #: Table 1 (the narrowest classes, G3-G5, are 0.005 wide) and matches the
@@ -164,7 +162,7 @@ ZETA_HIST_RANGE: tuple[float, float] = (1.0, 1.5)
 
 
 # --------------------------------------------------------------------------
-# Free surface / vacuum (SPEC §6: "cells touching the free surface") (ours)
+# Free surface / vacuum (spec §6: "cells touching the free surface") (ours)
 # --------------------------------------------------------------------------
 #: Default radius of the probe disc that defines the free space around the
 #: packing, in mean spacings sqrt(domain area / N) **(ours)**. A cell touches the
@@ -257,7 +255,7 @@ ML_QUAD_TAU_MAX = 3.5
 ML_QUAD_CHUNK = 256
 
 # ---------------------------------------------------------------------------
-# Distribution comparisons (compare.stats, SPEC §7)
+# Distribution comparisons (compare.stats, spec §7)
 # ---------------------------------------------------------------------------
 
 #: Default number of random relabelings in the configuration-level permutation
@@ -362,9 +360,11 @@ MIN_VALID_CELLS: int = 50
 #: ζ of a point Voronoi diagram would not describe the disks.
 MAX_DIAMETER_SPREAD: float = 0.10
 
-#: Length unit of simulated packings (SPEC §1: box width L = 1).
+#: Length unit of simulated packings (spec §1: box width L = 1).
 SIM_UNIT: str = "L"
-#: Length unit of detection tables (SPEC §8).
+#: Box width L of a simulation in its own unit (spec §1: L = 1), the default period.
+SIM_PERIOD: float = 1.0
+#: Length unit of detection tables (spec §8).
 EXP_UNIT: str = "mm"
 
 # ---------------------------------------------------------------------------

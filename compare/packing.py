@@ -1,4 +1,4 @@
-"""Exact packing fraction of disks in a rectangle (SPEC §5).
+"""Exact packing fraction of disks in a rectangle (spec §5).
 
 ρ = Σ_i area(disk_i ∩ R) / area(R), with the exact circle–rectangle
 intersection. One implementation serves the simulation (``granular``) and the
@@ -81,7 +81,7 @@ def packing_fraction(
     region: Sequence[float],
     period: float | None = None,
 ) -> float:
-    """Area fraction of disks inside a rectangular measuring region (SPEC §5).
+    """Area fraction of disks inside a rectangular measuring region (spec §5).
 
     Parameters
     ----------

@@ -49,16 +49,16 @@ class Packing:
         Tap index of a simulated packing; None for a scan.
     centers : ndarray, shape (N, 2)
         Disk centres (x, y) in ``unit``. Scans: image coordinates in mm (y
-        down, SPEC §1), non-edge disks only. Simulations: x in [0, L), y up
+        down, spec §1), non-edge disks only. Simulations: x in [0, L), y up
         from the floor, units of L, mobile disks only.
     diameter : float
         Disk diameter d in ``unit`` (scans: median detected diameter).
     unit : {"mm", "L"}
         Length unit of every length of the record.
     rho : float
-        Packing fraction (SPEC §5), dimensionless; NaN when unknown.
+        Packing fraction (spec §5), dimensionless; NaN when unknown.
     region : tuple of 4 floats or None
-        Measuring region (x0, x1, y0, y1) in ``unit`` (SPEC §5).
+        Measuring region (x0, x1, y0, y1) in ``unit`` (spec §5).
     period : float or None
         Box width of the x-periodic box (simulations), None for scans.
     diameters : ndarray, shape (N,) or None
@@ -102,7 +102,7 @@ class Packing:
     # ------------------------------------------------------------------ cells
     @property
     def cells(self) -> VoronoiCells:
-        """Voronoi cells with the exclusion rule of the packing's kind (SPEC §6).
+        """Voronoi cells with the exclusion rule of the packing's kind (spec §6).
 
         Scans: open point set, ``region`` and ``exclude_within = 2 d``.
         Simulations: x-periodic, cells touching the free surface or the bed
@@ -240,7 +240,7 @@ def packing_from_arrays(
     unit : str
         Length unit of ``centers`` (``"mm"``, ``"L"``, ...).
     period : float, optional
-        Box width for ``kind="sim"`` (default 1, SPEC §1).
+        Box width for ``kind="sim"`` (default 1, spec §1).
     region : tuple of 4 floats, optional
         Measuring region in ``unit``. Simulations: default from
         ``compare.regions.measuring_region`` (spec §5). Scans: default the

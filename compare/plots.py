@@ -144,7 +144,7 @@ def plot_zeta_distribution(
     references: bool = True,
     **plot_kwargs,
 ) -> Axes:
-    """P(ζ), normalised to unit integral (SPEC §6; paper Figs. 2-6 style).
+    """P(ζ), normalised to unit integral (spec §6; paper Figs. 2-6 style).
 
     Parameters
     ----------

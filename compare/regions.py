@@ -44,7 +44,7 @@ Region = tuple[float, float, float, float]
 # --------------------------------------------------------------------------
 # Simulation (spec §5)
 # --------------------------------------------------------------------------
-def surface_height(positions: np.ndarray, d: float, period: float = 1.0) -> float:
+def surface_height(positions: np.ndarray, d: float, period: float = config.SIM_PERIOD) -> float:
     """Free-surface height ``h_s`` of a simulated packing (spec §5).
 
     The period is cut into ``round(L / 2d)`` equal columns (width ≈ 2 d,
@@ -75,7 +75,9 @@ def surface_height(positions: np.ndarray, d: float, period: float = 1.0) -> floa
     return float(tops.mean())
 
 
-def measuring_region(positions: np.ndarray, d: float, period: float = 1.0) -> Region | None:
+def measuring_region(
+    positions: np.ndarray, d: float, period: float = config.SIM_PERIOD
+) -> Region | None:
     """The simulation's measuring region ``R = (0, L, 3 d, h_s − 3 d)`` (spec §5).
 
     Parameters
@@ -100,7 +102,7 @@ def measuring_region(positions: np.ndarray, d: float, period: float = 1.0) -> Re
     return (0.0, float(period), y0, y1)
 
 
-def packing_density(positions: np.ndarray, d: float, period: float = 1.0) -> float:
+def packing_density(positions: np.ndarray, d: float, period: float = config.SIM_PERIOD) -> float:
     """Packing fraction ``ρ`` of a simulated static packing (spec §5).
 
     Exact area fraction of the mobile disks inside :func:`measuring_region`,

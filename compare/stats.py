@@ -1,4 +1,4 @@
-"""Comparing distributions of the Voronoi shape factor ζ (SPEC §7): the public entry point.
+"""Comparing distributions of the Voronoi shape factor ζ (spec §7): the public entry point.
 
 This module lists the public names; the code is in one module per family:
 `compare.stats_pooled` (cell-level KS, Anderson-Darling, Wasserstein),
@@ -39,7 +39,7 @@ pooled KS test at the nominal 5 % level far above 5 %). The configuration-level
 tests keep their nominal level because they only assume that whole packings
 are exchangeable.
 
-All ζ inputs are dimensionless. NaN marks an excluded cell (SPEC §6) and is
+All ζ inputs are dimensionless. NaN marks an excluded cell (spec §6) and is
 dropped; ±inf is rejected.
 """
 

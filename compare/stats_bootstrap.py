@@ -1,4 +1,4 @@
-"""Bootstrap intervals of ζ statistics (SPEC §7).
+"""Bootstrap intervals of ζ statistics (spec §7).
 
 A spatial block bootstrap of one scan (`block_bootstrap`, and
 `block_bootstrap_distance` for the distance of the scan to a fixed reference),

@@ -1,4 +1,4 @@
-"""Permutation test whose unit is the configuration (one packing), SPEC §7.
+"""Permutation test whose unit is the configuration (one packing), spec §7.
 
 `permutation_test_configurations` reassigns whole packings, never single
 cells, to the two groups; `PermutationResult` is its result record. For the
@@ -165,7 +165,7 @@ def permutation_test_configurations(
     seed: int | np.random.Generator | None = None,
     exact: bool | None = None,
 ) -> PermutationResult:
-    """Permutation test whose unit is the configuration (one packing), SPEC §7.
+    """Permutation test whose unit is the configuration (one packing), spec §7.
 
     H0: the packings of group a and of group b come from the same ensemble
     (their labels are exchangeable). The statistic T compares the pooled cells

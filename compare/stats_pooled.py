@@ -1,4 +1,4 @@
-"""Cell-level comparisons of two ζ samples with the cells pooled (SPEC §7).
+"""Cell-level comparisons of two ζ samples with the cells pooled (spec §7).
 
 `ks_test` (two-sample Kolmogorov-Smirnov), `anderson_darling` (two-sample
 Anderson-Darling with a permutation p-value over cells) and `wasserstein`

@@ -1,4 +1,4 @@
-"""GSD trajectories of static packings (SPEC §8), written and read back.
+"""GSD trajectories of static packings (spec §8), written and read back.
 
 One GSD frame per saved tap, in the ``gsd`` package's HOOMD schema
 (:func:`gsd.hoomd.open`):

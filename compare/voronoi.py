@@ -1,4 +1,4 @@
-"""Voronoi cells of 2D point sets and their shape factor ζ (SPEC §6): the public API.
+"""Voronoi cells of 2D point sets and their shape factor ζ (spec §6): the public API.
 
 This module holds `VoronoiCells`, `shape_factors`, `CellStatus`,
 `CellNeighbors` and the validation of their inputs. The loops are private
@@ -18,7 +18,7 @@ faster than the triangulation alone: on this 2-core machine scipy's qhull
 Delaunay takes 8-14 s for 1e6 points, this module 2-4 s for the whole job
 (benchmarks/bench_voronoi.py compares with freud).
 
-Which cells are excluded (SPEC §6) -- the rules are **(ours)**
+Which cells are excluded (spec §6) -- the rules are **(ours)**
 -------------------------------------------------------------
 A cell is *valid* (carries a ζ) only if all of this holds:
 
@@ -49,7 +49,7 @@ A cell is *valid* (carries a ζ) only if all of this holds:
 
 On top of that, ``region=(x0, x1, y0, y1)`` keeps only points inside that
 rectangle and ``exclude_within=w`` drops points closer than ``w`` to its edge
-(or, without a region, to the domain boundary): SPEC §6 asks to exclude the
+(or, without a region, to the domain boundary): spec §6 asks to exclude the
 cells of disks within 2 d of the measuring region's edge in experiments, i.e.
 ``exclude_within=2 * d`` (``compare.config.EXPERIMENT_EXCLUDE_DIAMETERS``).
 Status `CellStatus.REGION`.
@@ -229,9 +229,9 @@ class VoronoiCells:
     Parameters
     ----------
     points : array_like, shape (N, 2)
-        Disk centres (x, y), any length unit (simulation units of SPEC §1, or mm).
+        Disk centres (x, y), any length unit (simulation units of spec §1, or mm).
     period : float, optional
-        Box width for a box periodic in x (simulation, SPEC §1); x may lie
+        Box width for a box periodic in x (simulation, spec §1); x may lie
         anywhere within one period (e.g. in [0, L), or slightly outside) and is
         wrapped. ``None`` (default): an open point set (experiment).
     region : tuple of float (x0, x1, y0, y1), optional
@@ -240,7 +240,7 @@ class VoronoiCells:
         one period means "all x".
     exclude_within : float, optional
         Also exclude points closer than this to the region's edge (or, without
-        a region, to the data domain's boundary), units of ``points``. SPEC §6
+        a region, to the data domain's boundary), units of ``points``. spec §6
         for experiments: 2 d (``config.EXPERIMENT_EXCLUDE_DIAMETERS * d``).
         Default 0.
     probe_radius : float, optional
@@ -274,7 +274,7 @@ class VoronoiCells:
     Notes
     -----
     The exclusion rule (which cells are "determined by the data" and which
-    touch the free surface, SPEC §6) is described in the docstring of the
+    touch the free surface, spec §6) is described in the docstring of the
     `compare.voronoi` module.
 
     Examples
@@ -522,7 +522,7 @@ def shape_factors(
     exclude_within: float = 0.0,
     probe_radius: float | None = None,
 ) -> np.ndarray:
-    """Shape factor ζ = C²/(4πS) of each point's Voronoi cell (paper Eq. (1), SPEC §6).
+    """Shape factor ζ = C²/(4πS) of each point's Voronoi cell (paper Eq. (1), spec §6).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""Shape-factor classes G1..G8 (paper Table 1) and the distribution P(ζ) (SPEC §6)."""
+"""Shape-factor classes G1..G8 (paper Table 1) and the distribution P(ζ) (spec §6)."""
 
 from __future__ import annotations
 
@@ -61,7 +61,7 @@ def zeta_class_labels() -> list[str]:
 
 @dataclass(frozen=True)
 class ZetaDistribution:
-    """Histogram estimate of P(ζ), normalised to unit integral (SPEC §6).
+    """Histogram estimate of P(ζ), normalised to unit integral (spec §6).
 
     Attributes
     ----------

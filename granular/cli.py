@@ -19,7 +19,7 @@ Ten independent runs on a local Dask cluster of 2 workers, or on a cluster::
     simulate --taps 500 --runs 10 --workers 2 --out out/ens
     simulate --taps 5000 --runs 80 --scheduler-file ~/scheduler.json --out /scratch/ens
 
-Outputs in ``--out`` (SPEC §8): per run ``runNNN.gsd`` (saved packings,
+Outputs in ``--out`` (spec §8): per run ``runNNN.gsd`` (saved packings,
 HOOMD schema), ``runNNN.csv`` (tap, xi, rho, events, seconds) and
 ``runNNN.json`` (parameters, version, seeds, result), plus ``simulate.json``
 for the whole command. Rerunning the same command after an interruption

@@ -1,6 +1,6 @@
-"""Walton collision rule for frictional inelastic disks (SPEC §3; paper App. A).
+"""Walton collision rule for frictional inelastic disks (spec §3; paper App. A).
 
-Conventions (SPEC §3): ``n`` is the unit vector from disk 2 to disk 1 (from the
+Conventions (spec §3): ``n`` is the unit vector from disk 2 to disk 1 (from the
 wall to the disk), ``t = ẑ × n = (-n_y, n_x)``, ``a = d/2``, angular velocities
 are along ẑ (counter-clockwise positive).  The relative velocity of the contact
 points is ``g = v1 - v2 - a (ω1 + ω2) t`` with normal part ``g_n = g·n`` (< 0
@@ -17,7 +17,7 @@ The private ``@njit`` kernels below take and return floats only; the event
 engine (:mod:`granular._engine`) calls exactly these kernels, with one extra
 argument ``vcut``: the engine's elastic cutoff (``config.ZENO_SPEED``, ours),
 below which the normal restitution is 1.  The public wrappers use ``vcut = 0``,
-i.e. the plain Walton rule of SPEC §3.
+i.e. the plain Walton rule of spec §3.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ __all__ = ["pair_collision", "wall_collision"]
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _beta(gn_abs, gt_abs, eps, mu, beta0, q):
-    """Tangential restitution β of Eq. (A3) (SPEC §3 form)."""
+    """Tangential restitution β of Eq. (A3) (spec §3 form)."""
     if gt_abs == 0.0:
         return beta0
     b = -1.0 + mu * (1.0 + 1.0 / q) * (1.0 + eps) * gn_abs / gt_abs
@@ -119,7 +119,7 @@ def _check_common(n, material, d):
 
 
 def pair_collision(v1, w1, v2, w2, n, material: Material, d: float):
-    """Velocities after a collision of two equal disks (SPEC §3, paper Eq. A1-A4).
+    """Velocities after a collision of two equal disks (spec §3, paper Eq. A1-A4).
 
     Parameters
     ----------
@@ -165,7 +165,7 @@ def pair_collision(v1, w1, v2, w2, n, material: Material, d: float):
 def wall_collision(v, w, n, material: Material, d: float):
     """Velocity after a collision of a disk with an infinite-mass obstacle at rest.
 
-    Same rule as :func:`pair_collision` with the partner's mass → ∞ (SPEC §3):
+    Same rule as :func:`pair_collision` with the partner's mass → ∞ (spec §3):
     ``Δp = -m (1 + ε) g_n n - 2 m η g_t t``, ``g = v - a ω t``.
 
     Parameters

@@ -1,9 +1,9 @@
 """Physics constants, engine parameters and tolerances of the ``granular`` package.
 
-Every value carries its source: a SPEC section (``/work/shared/SPEC.md``), an
+Every value carries its source: a section of the spec (``docs/spec.md``), an
 equation of the paper (Živković et al., Granular Matter 2011, "the paper"), or
 **(ours)** for a choice this project made where the paper is silent.  Units are
-the dimensionless units of SPEC §1: container width L = 1, disk mass m = 1,
+the dimensionless units of spec §1: container width L = 1, disk mass m = 1,
 gravity g = 1 (time unit √(L/g), velocity unit √(gL), energy unit m g L).
 """
 
@@ -11,53 +11,52 @@ from __future__ import annotations
 
 import math
 
-# --------------------------------------------------------------------------
-# System (SPEC §1, §2; paper §2)
-# --------------------------------------------------------------------------
-#: Disk diameter d (SPEC §2; paper §2: "fixed diameter of disks d = 0.01784").
-DIAMETER = 0.01784
-#: Container width / x period L (SPEC §1).
-PERIOD = 1.0
-#: Gravitational acceleration g along -y (SPEC §1).
-GRAVITY = 1.0
-#: Disk mass m (SPEC §1).  The engine assumes equal masses m = 1 throughout.
-MASS = 1.0
-#: Moment-of-inertia factor q in I = q m (d/2)^2; 1/2 = uniform disk (SPEC §2).
-Q_INERTIA = 0.5
-#: Number of mobile disks of the paper's runs (SPEC §2, paper §2).
-N_DISKS = 1000
+from compare.config import SIM_PERIOD
 
 # --------------------------------------------------------------------------
-# Materials (SPEC §2, §3; paper §2 and Appendix A)
+# System (spec §1, §2; paper §2)
 # --------------------------------------------------------------------------
-#: Roughness coefficient β0 of Eq. (A3) (SPEC §2; paper: "we set β0 = 0.5").
+#: Disk diameter d (spec §2; paper §2: "fixed diameter of disks d = 0.01784").
+DIAMETER = 0.01784
+#: Container width / x period L (spec §1): the unit of length, shared with
+#: the analysis (``compare.config.SIM_PERIOD``).
+PERIOD = SIM_PERIOD
+#: Gravitational acceleration g along -y (spec §1).
+GRAVITY = 1.0
+#: Disk mass m (spec §1).  The engine assumes equal masses m = 1 throughout.
+MASS = 1.0
+#: Moment-of-inertia factor q in I = q m (d/2)^2; 1/2 = uniform disk (spec §2).
+Q_INERTIA = 0.5
+
+# --------------------------------------------------------------------------
+# Materials (spec §2, §3; paper §2 and Appendix A)
+# --------------------------------------------------------------------------
+#: Roughness coefficient β0 of Eq. (A3) (spec §2; paper: "we set β0 = 0.5").
 BETA0 = 0.5
-#: Critical impact velocity v0 of Eq. (A4) (SPEC §2; paper §2: v0 = 0.02).
+#: Critical impact velocity v0 of Eq. (A4) (spec §2; paper §2: v0 = 0.02).
 V0 = 0.02
-#: Material A, "ceramic-like": ε0 = 0.6, μ = 0.4 (SPEC §2; paper §2).
+#: Material A, "ceramic-like": ε0 = 0.6, μ = 0.4 (spec §2; paper §2).
 MATERIAL_A_EPS0 = 0.6
 MATERIAL_A_MU = 0.4
-#: Material B, "stainless-steel-like": ε0 = 0.9, μ = 0.2 (SPEC §2; paper §2).
+#: Material B, "stainless-steel-like": ε0 = 0.9, μ = 0.2 (spec §2; paper §2).
 MATERIAL_B_EPS0 = 0.9
 MATERIAL_B_MU = 0.2
-#: Exponent of ε(v) below v0: ε = 1 - (1 - ε0)(v/v0)^(1/5) (Eq. A4, SPEC §3).
-EPS_LOW_EXPONENT = 0.2
-#: Exponent of ε(v) above v0: ε = ε0 (v/v0)^(-1/4) (Eq. A4, SPEC §3).
-EPS_HIGH_EXPONENT = -0.25
+# The exponents 1/5 and -1/4 of ε(v) (Eq. A4) are part of the law and are
+# written in granular.material._restitution.
 
 # --------------------------------------------------------------------------
-# Rest rule (SPEC §4; paper §2)
+# Rest rule (spec §4; paper §2)
 # --------------------------------------------------------------------------
-#: Translational kinetic-energy threshold E_tr^(t) per disk (SPEC §2; paper §2).
+#: Translational kinetic-energy threshold E_tr^(t) per disk (spec §2; paper §2).
 REST_ENERGY_TRANS = 5e-5
-#: Rotational kinetic-energy threshold E_tr^(r) per disk (SPEC §2; paper §2).
+#: Rotational kinetic-energy threshold E_tr^(r) per disk (spec §2; paper §2).
 REST_ENERGY_ROT = 1e-6
 #: A disk is at rest after this many consecutive collisions each leaving it
-#: below both thresholds (SPEC §4; paper §2: "in the last ten collisions").
+#: below both thresholds (spec §4; paper §2: "in the last ten collisions").
 REST_COLLISIONS = 10
 
 # --------------------------------------------------------------------------
-# Zeno handling / detachment (ours, SPEC §4 leaves it to us)
+# Zeno handling / detachment (ours, spec §4 leaves it to us)
 # --------------------------------------------------------------------------
 #: (ours) Elastic cutoff for constant-restitution materials (``v0=None``): a
 #: collision whose normal approach speed |g_n| is below this value is elastic in
@@ -88,15 +87,14 @@ DETACH_SPEED = 2e-3
 ZENO_GUARD_COLLISIONS = 2000
 #: (ours) Time gap below which two successive collisions of a disk are "fast".
 ZENO_GUARD_DT = 1e-10
-#: (ours) Disks at rest never wake up: they are immovable infinite-mass
-#: obstacles for the rest of the settle, as in the paper ("immovable disk",
-#: paper §2).  Kept as a named constant so the choice is visible.
-WAKE_UP = False
+# (ours) Disks at rest never wake up: they are immovable infinite-mass
+# obstacles for the rest of the settle, as in the paper ("immovable disk",
+# paper §2); granular.system documents the rule where it is applied.
 
 # --------------------------------------------------------------------------
-# Rough bed (SPEC §2, ours)
+# Rough bed (spec §2, ours)
 # --------------------------------------------------------------------------
-#: Smallest / largest centre spacing of bed disks in units of d (SPEC §2).
+#: Smallest / largest centre spacing of bed disks in units of d (spec §2).
 BED_SPACING_MIN = 1.0
 BED_SPACING_MAX = 1.3
 #: (ours) Number of re-draws allowed before giving up on a bed whose rescaled
@@ -107,7 +105,7 @@ BED_MAX_DRAWS = 1000
 # Round-off tolerances (ours; notes/event-driven.md, Bannerman et al. 2014)
 # --------------------------------------------------------------------------
 #: Input pairs closer than d (1 - OVERLAP_TOL) are rejected as overlapping;
-#: anything closer than d but within this is accepted as touching (SPEC §4
+#: anything closer than d but within this is accepted as touching (spec §4
 #: "no overlap beyond 1e-9 d").
 OVERLAP_TOL = 1e-9
 #: A collision executed while the pair is closer than d (1 - this) is counted as

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from granular import config
 from granular.rsa import random_sequential_addition
 
 __all__ = ["INITIAL_FILL_FRACTION", "fill_height", "initial_positions"]
@@ -26,10 +27,10 @@ RSA_ATTEMPTS_PER_DISK = 2000
 RSA_GROWTH = 1.1
 
 
-def fill_height(n: int, d: float, period: float = 1.0) -> float:
+def fill_height(n: int, d: float, period: float = config.PERIOD) -> float:
     """Top ``H0`` of the initial strip ``[d/2, H0]`` that holds ``n`` disks at fraction 0.5.
 
-    **(ours)** SPEC §2 puts the disks in ``[0, L) × [d/2, 0.5 L]`` "at packing
+    **(ours)** spec §2 puts the disks in ``[0, L) × [d/2, 0.5 L]`` "at packing
     fraction 0.5"; for the paper's N = 1000, d = 0.01784 those two statements
     agree only approximately. We keep the fraction exact for every ``n``: the
     strip between the bed tops (``y = d/2``) and ``H0`` has area
@@ -55,9 +56,9 @@ def fill_height(n: int, d: float, period: float = 1.0) -> float:
 
 
 def initial_positions(
-    n: int, rng: np.random.Generator, d: float, period: float = 1.0
+    n: int, rng: np.random.Generator, d: float, period: float = config.PERIOD
 ) -> np.ndarray:
-    """Random non-overlapping disk centres for the initial state (SPEC §2).
+    """Random non-overlapping disk centres for the initial state (spec §2).
 
     Random sequential addition: candidate centres uniform in
     ``[0, L) × [d, H0 − d/2]`` (disks between the bed tops ``y = d/2`` and

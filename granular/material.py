@@ -1,4 +1,4 @@
-"""Material parameters of the Walton collision model (SPEC §2, §3; paper App. A).
+"""Material parameters of the Walton collision model (spec §2, §3; paper App. A).
 
 A :class:`Material` holds the normal restitution law ε(v) of Eq. (A4), the
 Coulomb friction coefficient μ and the roughness coefficient β0 of Eq. (A3),
@@ -124,9 +124,9 @@ class Material:
                 "q": self.q}
 
 
-#: Material A, ceramic-like: ε0 = 0.6, μ = 0.4 (SPEC §2, paper §2).
+#: Material A, ceramic-like: ε0 = 0.6, μ = 0.4 (spec §2, paper §2).
 MATERIAL_A = Material(eps0=config.MATERIAL_A_EPS0, mu=config.MATERIAL_A_MU)
-#: Material B, stainless-steel-like: ε0 = 0.9, μ = 0.2 (SPEC §2, paper §2).
+#: Material B, stainless-steel-like: ε0 = 0.9, μ = 0.2 (spec §2, paper §2).
 MATERIAL_B = Material(eps0=config.MATERIAL_B_EPS0, mu=config.MATERIAL_B_MU)
 
 #: The presets by name (spec §2).

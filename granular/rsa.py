@@ -1,7 +1,7 @@
 """Random sequential addition of non-overlapping disks in a strip periodic in x.
 
 Shared by the official initial state (:func:`granular.initial_state.initial_positions`,
-SPEC §2) and the loose starts of tests and benchmarks.
+spec §2) and the loose starts of tests and benchmarks.
 """
 
 from __future__ import annotations

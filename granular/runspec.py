@@ -36,7 +36,7 @@ __all__ = [
 ]
 
 #: Defaults of the `simulate` command and of :func:`run` / :func:`match_density`
-#: (issue 5).
+#: (issue 5). N = 1000 mobile disks is the paper's system (paper §2, spec §2).
 DEFAULT_N = 1000
 DEFAULT_XI = 0.03
 DEFAULT_TOLERANCE = 0.003
@@ -111,8 +111,8 @@ class RunSpec:
     run_index: int = 0
     save_every: int = DEFAULT_SAVE_EVERY
     d: float | None = None
-    period: float = 1.0
-    gravity: float = 1.0
+    period: float = config.PERIOD
+    gravity: float = config.GRAVITY
     max_events: int | None = None
 
     def __post_init__(self):

@@ -1,4 +1,4 @@
-"""Tapping schedules: the expansion factor ξ of every tap (SPEC §4, paper §3.1).
+"""Tapping schedules: the expansion factor ξ of every tap (spec §4, paper §3.1).
 
 A schedule is a list of segments ``(taps, xi)``: ``taps`` consecutive taps at
 expansion factor ``xi`` (a fraction, 0.03 for 3 %). A constant-ξ compaction

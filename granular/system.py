@@ -3,8 +3,8 @@
 :class:`System` holds N equal mobile disks (diameter d, m = 1, I = q m (d/2)²)
 in a box periodic in x with period L, optionally periodic in y (``height``), with
 an optional flat floor at y = 0 and an optional rough bed of fixed disks centred
-on y = 0 (SPEC §2).  Disks fly on parabolas under gravity g along -y and collide
-by the Walton rule of :mod:`granular.collision` (SPEC §3).  The kernels live in
+on y = 0 (spec §2).  Disks fly on parabolas under gravity g along -y and collide
+by the Walton rule of :mod:`granular.collision` (spec §3).  The kernels live in
 :mod:`granular._engine`; this module validates input, builds the arrays and
 reports.
 
@@ -14,7 +14,7 @@ Choices that are **ours** (the paper is silent; constants in
 * **Rest rule details.**  After every collision (pair, floor, bed disk or disk at
   rest) a mobile disk's translational and rotational kinetic energies are
   compared with E_tr^(t) = 5e-5 and E_tr^(r) = 1e-6 (absolute, lab frame, m = 1);
-  after 10 consecutive collisions each below both (SPEC §4, paper §2) the disk is
+  after 10 consecutive collisions each below both (spec §4, paper §2) the disk is
   frozen at its collision position: v = ω = 0, no gravity, infinite mass.  The
   moving disks in the 3 x 3 cells around it are re-predicted at once.
 * **No wake-up.**  A disk at rest is immovable until the end of the settle (the
@@ -26,7 +26,7 @@ Choices that are **ours** (the paper is silent; constants in
   approach speed |g_n| < ``ZENO_SPEED`` = 1e-3 has ε = 1 (the tangential Walton
   rule is unchanged), which prevents inelastic collapse between moving disks
   (TC-model-like).  With ε(v) of Eq. (A4), ε → 1 at low speed already does this
-  (the paper's reason for ε(v)), so the rule of SPEC §3 is used at all speeds.
+  (the paper's reason for ε(v)), so the rule of spec §3 is used at all speeds.
   (2) Detachment: after a collision with an infinite-mass obstacle that leaves
   the disk's normal speed below ``DETACH_SPEED`` = 2e-3, the normal speed is set
   to it and the tangential velocity and spin are scaled down by one common factor
@@ -43,7 +43,7 @@ Choices that are **ours** (the paper is silent; constants in
   during such a sequence, so freezing it only discards its small remaining
   kinetic energy; measured ~3 disks per 1000-disk settle for material A, <1
   for B.  None of (1)-(3) ever increases the energy.
-* **Rough bed** (SPEC §2): ``bed='rough'`` draws n = floor(L / (1.15 d)) spacings
+* **Rough bed** (spec §2): ``bed='rough'`` draws n = floor(L / (1.15 d)) spacings
   uniform in [d, 1.3 d] from ``numpy.random.default_rng([seed, 0xBED])``,
   rescales them to sum to L exactly (re-drawing while a rescaled spacing is below
   d) and places the bed disk centres on y = 0 from a random offset.  The flat
@@ -141,7 +141,7 @@ class RunSummary:
 
 
 def make_rough_bed(period: float, d: float, seed: int) -> np.ndarray:
-    """x-centres of the rough bed of SPEC §2 (ours: see the module docstring).
+    """x-centres of the rough bed of spec §2 (ours: see the module docstring).
 
     Parameters
     ----------
@@ -188,7 +188,7 @@ def make_rough_bed(period: float, d: float, seed: int) -> np.ndarray:
 def _loose_positions(n: int, d: float, period: float, y_min: float, fill: float,
                      seed: int) -> np.ndarray:
     """Random non-overlapping disk centres (random sequential addition) for tests
-    and benchmarks; the official initial state of SPEC §2 is the tapping layer's.
+    and benchmarks; the official initial state of spec §2 is the tapping layer's.
 
     Centres lie in [0, period) x [y_min, y_min + h] with h chosen so that the
     area fraction of the disks in that strip is ``fill`` (keep it <= 0.4: random
@@ -225,7 +225,7 @@ def _as_array(name, value, shape):
 
 
 class System:
-    """N frictional inelastic hard disks, event-driven (SPEC §1-§4).
+    """N frictional inelastic hard disks, event-driven (spec §1-§4).
 
     Parameters
     ----------
@@ -234,7 +234,7 @@ class System:
         floor (y >= d/2 with a floor; y in [0, height) when y is periodic).  Pairs
         may touch (gaps down to 0, overlaps up to 1e-9 d are accepted).
     d : float
-        Disk diameter, units L (SPEC: 0.01784).
+        Disk diameter, units L (spec §2: 0.01784).
     material : Material
         Collision parameters (same for disk-disk and disk-wall).
     velocities : array_like, shape (N, 2), optional
@@ -252,7 +252,7 @@ class System:
         Flat infinite-mass floor at y = 0 (a disk touches it at y = d/2).
     bed : None, 'rough' or array_like of shape (n_bed,)
         Fixed bed disks of diameter d centred on y = 0: none, the rough bed of
-        SPEC §2 drawn from ``seed``, or given x-centres in [0, period) (so every
+        spec §2 drawn from ``seed``, or given x-centres in [0, period) (so every
         tap of a run can reuse one bed).
     seed : int, default 0
         Seed of the rough bed (the dynamics itself is deterministic).
@@ -281,8 +281,9 @@ class System:
         overlapping disks (naming the first offending disk or pair).
     """
 
-    def __init__(self, positions, d, material, velocities=None, omegas=None, period=1.0,
-                 height=None, gravity=1.0, floor=True, bed=None, seed=0):
+    def __init__(self, positions, d, material, velocities=None, omegas=None,
+                 period=config.PERIOD, height=None, gravity=config.GRAVITY, floor=True, bed=None,
+                 seed=0):
         d = as_real("d", d, positive=True)
         if not isinstance(material, Material):
             raise ValueError(f"material={material!r} must be a granular.Material.")
@@ -633,7 +634,7 @@ class System:
         return self._run(self.time + dt, budget, E.MODE_ADVANCE)
 
     def settle(self, max_events: int | None = None) -> RunSummary:
-        """Run until every disk is at rest (SPEC §4), within an event budget.
+        """Run until every disk is at rest (spec §4), within an event budget.
 
         Parameters
         ----------

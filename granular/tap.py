@@ -19,11 +19,13 @@ import math
 
 import numpy as np
 
+from granular import config
+
 __all__ = ["expand", "tap_velocities", "thermal_scales"]
 
 
 def expand(positions: np.ndarray, xi: float) -> np.ndarray:
-    """Vertical expansion of a tap: ``y' = (1 + ξ) y``, x unchanged (SPEC §4.1).
+    """Vertical expansion of a tap: ``y' = (1 + ξ) y``, x unchanged (spec §4.1).
 
     Parameters
     ----------
@@ -48,9 +50,14 @@ def expand(positions: np.ndarray, xi: float) -> np.ndarray:
 
 
 def thermal_scales(
-    mean_height: float, xi: float, d: float, q: float, gravity: float = 1.0, mass: float = 1.0
+    mean_height: float,
+    xi: float,
+    d: float,
+    q: float,
+    gravity: float = config.GRAVITY,
+    mass: float = config.MASS,
 ) -> tuple[float, float]:
-    """``(v_T, ω_T)`` of a tap (SPEC §4.2).
+    """``(v_T, ω_T)`` of a tap (spec §4.2).
 
     ``⟨ΔE_p⟩ = m g ξ ⟨y⟩``, ``v_T = √(2⟨ΔE_p⟩/m)``, ``ω_T = √(2⟨ΔE_p⟩/I)`` with
     ``I = q m (d/2)²``.
@@ -92,13 +99,13 @@ def tap_velocities(
     xi: float,
     d: float,
     q: float,
-    gravity: float = 1.0,
+    gravity: float = config.GRAVITY,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Random velocities of a tap with zero total momentum (SPEC §4.2).
+    """Random velocities of a tap with zero total momentum (spec §4.2).
 
     Draw order (fixed, so a seed reproduces a run): ``rng.uniform(-2 v_T, 2 v_T,
     size=(N, 2))`` for (vx, vy), then ``rng.uniform(-2 ω_T, 2 ω_T, size=N)`` for
-    ω; then the mean of (vx, vy) is subtracted. ω is not centred (SPEC §4 asks
+    ω; then the mean of (vx, vy) is subtracted. ω is not centred (spec §4 asks
     for zero linear momentum only).
 
     Parameters

@@ -1,19 +1,19 @@
 """The tapping protocol: initial state, taps, density of each static packing.
 
 This module turns the event-driven engine (:class:`granular.System`) into the
-compaction experiment of the paper (Živković et al. 2011, §2) and SPEC §2, §4,
+compaction experiment of the paper (Živković et al. 2011, §2) and spec §2, §4,
 §5:
 
-1. **Initial state** (SPEC §2): ``N`` disks at random non-overlapping
+1. **Initial state** (spec §2): ``N`` disks at random non-overlapping
    positions (random sequential addition) in a strip above the rough bed, zero
    velocities, settled under gravity. This settled packing is *tap 0*.
-2. **Tap** (SPEC §4): every mobile disk is raised to ``y' = (1 + ξ) y``
+2. **Tap** (spec §4): every mobile disk is raised to ``y' = (1 + ξ) y``
    (heights from the floor ``y = 0``), gets random velocities ``vx, vy`` uniform
    in ``[-2 v_T, 2 v_T]`` and ``ω`` uniform in ``[-2 ω_T, 2 ω_T]`` with
    ``v_T = √(2⟨ΔE_p⟩/m)``, ``ω_T = √(2⟨ΔE_p⟩/I)``, ``⟨ΔE_p⟩ = m g ξ ⟨y⟩``,
    ``I = q m (d/2)²``; the mean velocity is subtracted (zero total momentum);
    then the engine settles the packing until every disk is at rest.
-3. **Density** (SPEC §5): ``ρ`` is the exact area fraction
+3. **Density** (spec §5): ``ρ`` is the exact area fraction
    (:func:`compare.regions.packing_density`, the implementation shared with
    the experiment) in ``R = [0, L) × [3 d, h_s − 3 d]``, ``h_s`` the mean over
    columns of width ``2 d`` of the highest disk top.
@@ -38,10 +38,10 @@ Where each part lives:
 - :mod:`granular.runner` -- :func:`execute`, checkpoints and resume;
 - this module -- the two entry points :func:`run` and :func:`match_density`.
 
-Choices that are ours (not fixed by the paper or SPEC) are marked **(ours)**
+Choices that are ours (not fixed by the paper or the spec, docs/spec.md) are marked **(ours)**
 below and in the docstrings.
 
-Units: simulation units of SPEC §1 (L = 1, m = 1, g = 1); lengths in units of
+Units: simulation units of spec §1 (L = 1, m = 1, g = 1); lengths in units of
 L, velocities in √(gL), angular velocities in √(g/L).
 """
 

@@ -3,7 +3,7 @@
 Modules
 -------
 - :mod:`imaging.detect` -- ``detect_disks(image, dpi, diameter_mm)`` and
-  ``locate_file(path)``: one row per disk (SPEC §8 columns) as a DataFrame.
+  ``locate_file(path)``: one row per disk (spec §8 columns) as a DataFrame.
 - :mod:`imaging.measure` -- one scan end to end: detection, measuring region,
   packing fraction, the CSV/JSON/overlay outputs of the ``detect`` command.
 - :mod:`imaging.synthetic` -- ``render_scan(packing, shape, dpi)``: a

@@ -1,6 +1,6 @@
 """Numba kernels that paint the reflectance of a synthetic scan (private to imaging.synthetic).
 
-Pixel (row i, column j) is the unit square centred at (x = j, y = i) (SPEC §1).
+Pixel (row i, column j) is the unit square centred at (x = j, y = i) (spec §1).
 A disk's coverage of an edge pixel is the exact area of the pixel on the
 inner side of the tangent line of the circle at the pixel centre's radial
 position (exact for a straight edge; the curvature error is ~1/(12 r) of a

@@ -1,4 +1,4 @@
-"""``detect``: find the disks in flatbed scans and write the SPEC §8 outputs.
+"""``detect``: find the disks in flatbed scans and write the spec §8 outputs.
 
 Usage::
 
@@ -90,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="x0,x1,y0,y1",
         help="measuring region in mm (image coordinates); default: ≥ 3 d from walls, "
-        "border and free surface (SPEC §5)",
+        "border and free surface (spec §5)",
     )
     p.add_argument(
         "--polarity",

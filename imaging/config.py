@@ -9,7 +9,7 @@ Lengths are in pixels (px) unless the name says ``_MM``; factors called
 from __future__ import annotations
 
 # --------------------------------------------------------------------------
-# Units (SPEC §1)
+# Units (spec §1)
 # --------------------------------------------------------------------------
 DEFAULT_DPI = 600.0  # the experiment's scanner setting (paper §4: 600 x 600 dpi)
 DPI_RANGE = (50.0, 4800.0)  # flatbed scanners offer 50-4800 dpi; outside this the value is a typo
@@ -134,7 +134,7 @@ DUPLICATE_DIST_R = 0.5  # two refined circles closer than this x r are one disk 
 MIN_CONTRAST_FRACTION = 0.04
 
 # --------------------------------------------------------------------------
-# Edge flag and measuring region (SPEC §5, §8)
+# Edge flag and measuring region (spec §5, §8)
 # --------------------------------------------------------------------------
 EDGE_MARGIN_PX = 2.0  # a disk whose rim comes closer than this to the border is `edge` (ours)
 # The measuring region's margins and strips are shared with the simulation:

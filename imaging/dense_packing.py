@@ -103,7 +103,7 @@ def dense_packing(
         One row per disk whose circle meets the domain: ``x_mm``, ``y_mm``,
         ``d_mm`` (mm). Along a periodic axis the disks that stick out of one
         side reappear, cut, on the other, so the packing has no seam. Sorted
-        by y then x; y points down as in image coordinates (SPEC §1).
+        by y then x; y points down as in image coordinates (spec §1).
     """
     for name, value in (
         ("width_mm", width_mm),

@@ -1,9 +1,9 @@
 """Find the disks in a flatbed scan: Hough first pass, sub-pixel ray refinement.
 
 Public functions return one row per disk as a :class:`pandas.DataFrame`
-(trackpy style) with the SPEC §8 columns ``x_px, y_px, r_px, x_mm, y_mm,
+(trackpy style) with the spec §8 columns ``x_px, y_px, r_px, x_mm, y_mm,
 d_mm, score, edge``; pixel (row i, column j) has its centre at (x = j, y = i)
-and mm = px · 25.4 / dpi (SPEC §1).
+and mm = px · 25.4 / dpi (spec §1).
 
 Pipeline
 --------

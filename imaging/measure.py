@@ -1,4 +1,4 @@
-"""One scan end to end: detection, measuring region, ρ, output files (SPEC §5, §8)."""
+"""One scan end to end: detection, measuring region, ρ, output files (spec §5, §8)."""
 
 from __future__ import annotations
 
@@ -59,7 +59,7 @@ def measure_scan(
     Returns
     -------
     disks : pandas.DataFrame
-        Detection table (SPEC §8 columns).
+        Detection table (spec §8 columns).
     info : dict
         The JSON sidecar's content: dpi, image size, detector parameters,
         version, measuring region (mm and px) and ρ, counts, timing.
@@ -133,7 +133,7 @@ def measure_scan(
         else {
             "unit": "mm",
             "source": region_source,
-            "rule": "SPEC §5: ≥ 3 d from walls, image border and free surface"
+            "rule": "spec §5: ≥ 3 d from walls, image border and free surface"
             if region_source == "default"
             else "given by the user",
             "x0_mm": region_px[0] / px_per_mm,

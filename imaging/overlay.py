@@ -1,4 +1,4 @@
-"""Overlay image: the scan with the detected circles drawn, for a person to check (SPEC §8)."""
+"""Overlay image: the scan with the detected circles drawn, for a person to check (spec §8)."""
 
 from __future__ import annotations
 

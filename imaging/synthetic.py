@@ -115,7 +115,7 @@ def render_scan(
     ----------
     packing : pandas.DataFrame
         Columns ``x_mm``, ``y_mm``, ``d_mm``: disk centres and diameters (mm),
-        y pointing down (SPEC §1). Disks must not overlap.
+        y pointing down (spec §1). Disks must not overlap.
     shape : (int, int)
         Image size (rows, columns) in px, each ≥ ``config.MIN_IMAGE_SIDE_PX``.
     dpi : float, optional
@@ -140,7 +140,7 @@ def render_scan(
         One row per disk that meets the image: ``x_px``, ``y_px``, ``r_px``
         (px, image coordinates), ``x_mm``, ``y_mm``, ``d_mm`` (mm, image
         coordinates: x_mm = x_px · 25.4 / dpi, as in the detection table of
-        SPEC §8) and ``cut`` (True when the circle is not entirely inside the
+        spec §8) and ``cut`` (True when the circle is not entirely inside the
         image). ``truth.attrs`` holds ``dpi``, ``origin_mm``, ``seed``,
         ``style`` (dict) and ``dust`` (DataFrame ``x_px, y_px, r_px`` of the
         dust specks).

@@ -1,4 +1,4 @@
-"""Units of the imaging package: the scan resolution and mm <-> px (SPEC §1)."""
+"""Units of the imaging package: the scan resolution and mm <-> px (spec §1)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Tests of the Walton collision rule (SPEC §3) against its invariants."""
+"""Tests of the Walton collision rule (spec §3) against its invariants."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import granular
@@ -23,7 +23,7 @@ def kinetic(v, w, q):
 
 
 def contact_velocities(v1, w1, v2, w2, n):
-    """(g_n, g_t) of SPEC §3."""
+    """(g_n, g_t) of spec §3."""
     t = np.array([-n[1], n[0]])
     g = np.asarray(v1) - np.asarray(v2) - A * (w1 + w2) * t
     return float(g @ n), float(g @ t)
@@ -88,6 +88,9 @@ def approaching_pair(v1, v2, n):
     gn = (v1 - v2) @ n
     if gn > 0:
         v1 = v1 - 2 * gn * n
+    # the mirror is lost to round-off when the components differ by hundreds of
+    # orders of magnitude (v = (1, 1e-229)); such draws are not a collision
+    assume((v1 - v2) @ n <= 0)
     return v1, v2
 
 
@@ -143,7 +146,7 @@ def test_pair_invariants(v1x, v1y, w1, v2x, v2y, w2, th, mat):
     gnp, gtp = contact_velocities(v1p, w1p, v2p, w2p, n)
     assert gnp == pytest.approx(-eps * gn, abs=1e-12 * scale)
     assert gtp == pytest.approx(-beta * gt, abs=1e-12 * scale)
-    # energy losses of SPEC §3, exactly
+    # energy losses of spec §3, exactly
     de = kinetic(v1p, w1p, mat.q) + kinetic(v2p, w2p, mat.q) - kinetic(v1, w1, mat.q) - kinetic(
         v2, w2, mat.q)
     de_n = -0.25 * (1 - eps * eps) * gn * gn

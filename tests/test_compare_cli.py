@@ -76,7 +76,7 @@ def test_cli_report_with_figures(data, tmp_path, capsys):
 
 
 def test_zeta_csv_matches_shape_factors(data, tmp_path, capsys):
-    """The CSV's ζ are compare.shape_factors with the exclusion rule of each kind (SPEC §6)."""
+    """The CSV's ζ are compare.shape_factors with the exclusion rule of each kind (spec §6)."""
     out = tmp_path / "rep"
     rc, _, _ = run_cli([data["table"], data["gsd"][0], "--out", out, "--no-figures"], capsys)
     assert rc == 0

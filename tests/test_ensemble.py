@@ -12,7 +12,7 @@ from distributed import Client, LocalCluster
 from granular import cli, ensemble, material, runner, runspec
 from granular.schedule import Schedule
 
-N = 500  # deep enough for the SPEC §5 measuring region
+N = 500  # deep enough for the spec §5 measuring region
 
 
 @pytest.fixture(scope="module")

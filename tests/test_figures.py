@@ -62,7 +62,7 @@ def test_voronoi_map_scan_is_in_image_orientation(tmp_path):
     fig = figures.figure_voronoi_map(scan)
     ax = fig.axes[0]
     lo, hi = ax.get_ylim()
-    assert lo > hi  # y points down as in the image (SPEC §1)
+    assert lo > hi  # y points down as in the image (spec §1)
     assert ax.get_xlabel() == "x [mm]"
     _check_files(figures.save_figure(fig, tmp_path, "scan"))
     plt.close(fig)

@@ -293,7 +293,7 @@ def test_region_follows_a_wall_and_a_free_surface():
     det = detect_disks(img, 600, d)
     x0, x1, y0, y1 = default_scan_region(det, img.shape, d * px)
     wall = 4.0 * px  # the wall's inner face in the image
-    # ≥ 3 d from the wall (the front is the mean of the first disks' rims, SPEC §5 style)
+    # ≥ 3 d from the wall (the front is the mean of the first disks' rims, spec §5 style)
     assert wall + 3 * d * px <= x0 <= wall + 4 * d * px
     assert abs(x1 - (img.shape[1] - 0.5 - 3 * d * px)) < 1e-6  # 3 d from the border
     assert 20.0 * px + 3 * d * px - d * px < y0 < 20.0 * px + 3 * d * px + d * px  # free surface

@@ -1,4 +1,4 @@
-"""Exact circle–rectangle packing fraction (SPEC §5) against hand-computed areas."""
+"""Exact circle–rectangle packing fraction (spec §5) against hand-computed areas."""
 
 import itertools
 

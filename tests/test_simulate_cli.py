@@ -18,7 +18,7 @@ from compare import regions
 from compare.trajectory import read_trajectory
 from granular import cli, tapping
 
-# Smallest N whose packings are deep enough for the SPEC §5 region (3 d margins at the
+# Smallest N whose packings are deep enough for the spec §5 region (3 d margins at the
 # floor and the surface): ~9 layers, region ~3 d high. (N = 300 packs 5 layers: no region.)
 N = 500
 
@@ -160,7 +160,7 @@ def test_match_density_reaches_target_and_saves_that_packing(capsys, tmp_path):
     assert (table["attempt"].iloc[-1], table["tap"].iloc[-1]) == (matched["attempt"],
                                                                  matched["tap"])
     assert (abs(table["rho"].iloc[:-1] - target) > tol).all()  # stops at the first match
-    # the packing itself has the reported density (SPEC §5, recomputed from the file)
+    # the packing itself has the reported density (spec §5, recomputed from the file)
     rho = regions.packing_density(last.centers, last.diameter)
     assert rho == pytest.approx(matched["rho"], abs=1e-12)
 

@@ -1,6 +1,6 @@
 """Tests of compare.stats: known cases, kernels against scipy, null calibration.
 
-The calibration tests are the point of SPEC §7: for packings drawn from one
+The calibration tests are the point of spec §7: for packings drawn from one
 ensemble, the configuration-level permutation test must give uniform p-values,
 while the pooled-cell KS test rejects far more often than its nominal 5 %.
 """

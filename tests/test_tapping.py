@@ -1,4 +1,4 @@
-"""Tapping protocol pieces against SPEC §2, §4, §5: schedule, expansion,
+"""Tapping protocol pieces against spec §2, §4, §5: schedule, expansion,
 velocity draw, initial state, free surface and measuring region."""
 
 import math
@@ -10,7 +10,7 @@ from compare import regions
 from granular import initial_state, material, runspec, tap
 from granular.schedule import Schedule
 
-D = 0.01784  # SPEC §2
+D = 0.01784  # spec §2
 
 
 # ----------------------------------------------------------------- schedule
@@ -84,7 +84,7 @@ def test_tap_velocities_are_centred_uniform_draws_in_spec_ranges():
     v_t, w_t = tap.thermal_scales(float(y.mean()), 0.03, D, 0.5)
 
     v, w = tap.tap_velocities(np.random.default_rng(5), p, 0.03, D, 0.5)
-    # the same stream, drawn as SPEC §4 says: vx, vy ∈ U[-2v_T, 2v_T], ω ∈ U[-2ω_T, 2ω_T]
+    # the same stream, drawn as spec §4 says: vx, vy ∈ U[-2v_T, 2v_T], ω ∈ U[-2ω_T, 2ω_T]
     ref = np.random.default_rng(5)
     raw_v = ref.uniform(-2 * v_t, 2 * v_t, size=(n, 2))
     raw_w = ref.uniform(-2 * w_t, 2 * w_t, size=n)
@@ -129,7 +129,7 @@ def test_initial_positions_fill_fraction_half_and_deterministic():
     top = initial_state.fill_height(n, D)
     p = initial_state.initial_positions(n, np.random.default_rng(1), D)
     assert p[:, 1].max() <= top - D / 2
-    # strip [d/2, H0] x [0, 1) holds the disks at packing fraction 0.5 (SPEC §2)
+    # strip [d/2, H0] x [0, 1) holds the disks at packing fraction 0.5 (spec §2)
     assert n * math.pi * D**2 / 4 / (top - D / 2) == pytest.approx(0.5, rel=1e-12)
     assert top == pytest.approx(0.5, abs=D)  # "up to 0.5 L" of the paper
     q = initial_state.initial_positions(n, np.random.default_rng(1), D)

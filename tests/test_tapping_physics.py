@@ -8,7 +8,7 @@ import pytest
 from compare import config as ccfg
 from granular import schedule, tapping
 
-# N = 500 gives ~9 layers, so the SPEC §5 region (3 d from floor and surface) is
+# N = 500 gives ~9 layers, so the spec §5 region (3 d from floor and surface) is
 # ~3 d high; N = 300 packs only ~5 layers and leaves no region at all.
 N = 500
 D = 0.01784
@@ -23,7 +23,7 @@ def _assert_valid_packing(p, bed_x, d=D):
     dx -= np.round(dx)
     r = np.hypot(dx, p[:, None, 1] - p[None, :, 1])
     np.fill_diagonal(r, np.inf)
-    assert r.min() >= d * (1 - 1e-9)  # no overlap beyond 1e-9 d (SPEC §4)
+    assert r.min() >= d * (1 - 1e-9)  # no overlap beyond 1e-9 d (spec §4)
     bx = p[:, None, 0] - bed_x[None, :]
     bx -= np.round(bx)
     assert np.hypot(bx, p[:, None, 1]).min() >= d * (1 - 1e-9)  # nor with the bed

@@ -63,7 +63,7 @@ def test_rough_ratio_limits():
 
 
 def test_rough_collision_averages_match_single_collision_monte_carlo():
-    """⟨ΔE_tr⟩ and ⟨ΔE_rot⟩ per collision of the SPEC §3 rule for Maxwellian
+    """⟨ΔE_tr⟩ and ⟨ΔE_rot⟩ per collision of the spec §3 rule for Maxwellian
     partners, flux-weighted, against the closed forms behind A, B, C."""
     rng = np.random.default_rng(1)
     m, q, a = 400_000, 0.5, 0.5

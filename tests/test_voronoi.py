@@ -1,5 +1,5 @@
 """Voronoi cells and shape factors: analytic lattices, an independent reference,
-invariants, the exclusion rules and input validation (issue 2, SPEC §6)."""
+invariants, the exclusion rules and input validation (issue 2, spec §6)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Shape-factor classes (paper Table 1) and P(ζ) (SPEC §6)."""
+"""Shape-factor classes (paper Table 1) and P(ζ) (spec §6)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,8 @@ def test_regular_polygon_reference_values():
     assert config.ZETA_HEXAGON == pytest.approx(1.10266, abs=1e-5)
     assert config.ZETA_SQUARE == pytest.approx(1.27324, abs=1e-5)
     assert config.ZETA_PENTAGON == pytest.approx(1.15633, abs=1e-5)
-    for n, ref in ((3, config.ZETA_TRIANGLE), (4, config.ZETA_SQUARE), (5, config.ZETA_PENTAGON),
+    triangle = 3.0 * math.sqrt(3.0) / math.pi  # (3/π) tan(π/3)
+    for n, ref in ((3, triangle), (4, config.ZETA_SQUARE), (5, config.ZETA_PENTAGON),
                    (6, config.ZETA_HEXAGON)):
         assert config.zeta_regular_polygon(n) == pytest.approx(ref, rel=1e-15)
     # decreasing towards the circle

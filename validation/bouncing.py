@@ -3,10 +3,10 @@
 Set-up
 ------
 One smooth disk (μ = 0, so no spin and no tangential motion; the detachment
-rule of the engine then never acts) of SPEC diameter d, released from rest with
+rule of the engine then never acts) of the spec's diameter d, released from rest with
 its contact point h = 0.5 L above the flat floor, g = 1.  Restitution either
 constant (``Material(ε, mu=0, v0=None)``, ε ∈ {0.6, 0.8, 0.95}) or the ε(v) law
-of SPEC §3 (materials A and B: ε0 = 0.6, 0.9; v0 = 0.02).
+of spec §3 (materials A and B: ε0 = 0.6, 0.9; v0 = 0.02).
 
 Theory (:func:`validation.theory.bounce_sequence`)
 --------------------------------------------------
@@ -18,7 +18,7 @@ v_{k+1} = ε(v_k) v_k.
 
 How the engine cuts the sequence (documented engine choices, granular.config)
 -----------------------------------------------------------------------------
-* Rest rule (SPEC §4): after the 10th consecutive impact leaving the disk with
+* Rest rule (spec §4): after the 10th consecutive impact leaving the disk with
   kinetic energy < E_tr = 5e-5, it is frozen at that impact.  So the engine's
   "time to rest" is the partial sum t_K up to that impact K, and its path the
   partial path; we compare *partial sums up to the K where the rest rule fired*
@@ -65,7 +65,7 @@ D = gconfig.DIAMETER
 
 
 def expected_rest_impact(v: np.ndarray) -> int:
-    """1-based index K of the impact at which the SPEC §4 rest rule freezes a
+    """1-based index K of the impact at which the spec §4 rest rule freezes a
     disk whose rebound speeds are ``v`` (no spin): the REST_COLLISIONS-th
     consecutive impact with v²/2 < E_tr."""
     low = 0
@@ -237,7 +237,7 @@ def run(scale: str = "full", figure_dir=None, progress: bool = True) -> CaseResu
         "One smooth disk dropped from h = 0.5 L (g = 1, d = 0.01784). Impact times and "
         "rebound heights are read from the engine state once per flight and compared "
         "bounce by bounce with the exact sequence t_{k+1} = t_k + 2v_k/g, v_k = ε(u_k)u_k "
-        "(constant ε and the ε(v) law of SPEC §3). The engine's rest rule freezes the disk "
+        "(constant ε and the ε(v) law of spec §3). The engine's rest rule freezes the disk "
         "at the 10th consecutive impact below E_tr, so time to rest and path are compared "
         "as partial sums up to that impact K (and K itself with the rule); for constant ε "
         "the partial sum plus the analytic geometric tail reproduces the closed forms "

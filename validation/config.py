@@ -38,7 +38,7 @@ BOUNCE_HEIGHT = 0.5
 #: Constant restitutions tested (ε = 0.6 reaches the engine's elastic cutoff
 #: before the rest rule fires, 0.8 and 0.95 do not).
 BOUNCE_EPS = (0.6, 0.8, 0.95)
-#: ε(v) materials tested: (ε0, v0) of SPEC §2, materials A and B.
+#: ε(v) materials tested: (ε0, v0) of spec §2, materials A and B.
 BOUNCE_EPS_V = ((0.6, 0.02), (0.9, 0.02))
 #: Relative tolerance on impact times, apex heights and the time to rest.  The
 #: engine solves each flight exactly (quadratic in t); round-off per impact is
@@ -129,7 +129,7 @@ HAFF_DEPART = 0.05
 ROUGH_EPS = (0.6, 0.9)
 ROUGH_BETA = (-0.5, 0.0, 0.5)
 #: Friction coefficient "large": β = min(β0, −1 + μ(1 + 1/q)(1 + ε)|g_n|/|g_t|)
-#: stays β0 unless |g_n|/|g_t| < ~1e-6 (SPEC §3).
+#: stays β0 unless |g_n|/|g_t| < ~1e-6 (spec §3).
 ROUGH_MU = 1e6
 #: A small dilute box, N = 16² at φ = 0.01 (L ≈ 5 mean free paths): it stays
 #: homogeneous to the end of the window (λc = 6) even at ε = 0.6.  Measured: at
@@ -171,7 +171,7 @@ SETTLE_SEED = 11
 SETTLE_DT = 0.05
 #: Advance steps before falling back to settle() for the rest.
 SETTLE_MAX_STEPS = 400
-#: Overlap tolerance (SPEC §4: "no overlap beyond 1e-9 d").
+#: Overlap tolerance (spec §4: "no overlap beyond 1e-9 d").
 SETTLE_OVERLAP_TOL = 1e-9
 #: Contact gap tolerance, units of d.  A disk freezes at a collision, touching
 #: that partner; its other supports are at most one hop away, and a hop with

@@ -1,5 +1,5 @@
 """Molecular-chaos reference for the rough-disk cooling (case 4): direct
-simulation Monte Carlo of the SPEC §3 collision rule without space.
+simulation Monte Carlo of the spec §3 collision rule without space.
 
 Bird's DSMC (G. A. Bird, *Molecular Gas Dynamics and the Direct Simulation of
 Gas Flows*, 1994) samples the homogeneous Boltzmann (Enskog) equation: random

@@ -294,7 +294,7 @@ def run(scale: str = "full", figure_dir=None, progress: bool = True) -> CaseResu
         "c ∈ [4/λ, 6/λ] is compared with the solution R(c) of the two-temperature equations "
         "of Luding, Huthmann, McNamara & Zippelius (PRE 58, 3416, 1998) from the measured "
         "R(0) = 1, averaged over the same samples — coefficients A, B, C "
-        "re-derived from the SPEC §3 rule in validation/theory.py, identical to the "
+        "re-derived from the spec §3 rule in validation/theory.py, identical to the "
         "issue's — and with a molecular-chaos DSMC of the same rule (validation/dsmc.py), "
         "which has the theory's assumption of uncorrelated collision partners but not its "
         "Gaussian velocity distributions. The fixed point R* is not the judged target: λ is "

@@ -2,17 +2,17 @@
 
 Set-up
 ------
-N = 1000 disks of SPEC diameter d = 0.01784 on the rough bed (``bed='rough'``)
-in the unit-period box, materials A and B (ε(v), friction; SPEC §2), from the
-random loose initial state of SPEC §2 (``granular.initial_state.initial_positions``,
+N = 1000 disks of the spec's diameter d = 0.01784 on the rough bed (``bed='rough'``)
+in the unit-period box, materials A and B (ε(v), friction; spec §2), from the
+random loose initial state of spec §2 (``granular.initial_state.initial_positions``,
 zero velocities).  The settle is sampled with ``advance(0.05)`` steps (a free
 fall through the 0.5 L strip takes ~1), then finished with ``settle()``;
-afterwards one 3 % tap (SPEC §4: expansion and random velocities) is settled
+afterwards one 3 % tap (spec §4: expansion and random velocities) is settled
 the same way.
 
 What must hold (tolerances in validation.config)
 ------------------------------------------------
-* No overlap beyond 1e-9 d (SPEC §4): every pair, every bed disk, the floor —
+* No overlap beyond 1e-9 d (spec §4): every pair, every bed disk, the floor —
   computed here from the final positions, independently of the engine.
 * Every disk at rest, and the settle terminates (reason ``at_rest``).
 * Every disk supported: it touches the floor or a bed disk, or a disk whose
@@ -27,7 +27,7 @@ What must hold (tolerances in validation.config)
   (t2 > t1), plus U(end) < U(start).
 * Reported, not judged: contacts per disk, the fraction with ≥ 2 contacts
   (floor and bed count) — 1 for a packing in mechanical equilibrium, but the
-  SPEC §4 rest rule freezes slowly moving disks without testing equilibrium —
+  spec §4 rest rule freezes slowly moving disks without testing equilibrium —
   events per disk.
 """
 
@@ -268,7 +268,7 @@ def run(scale: str = "full", figure_dir=None, progress: bool = True) -> CaseResu
     res.figures.append(save_figure(fig, "settled", figure_dir))
     res.seconds = time.perf_counter() - t0
     res.summary = (
-        f"N = {n} disks of materials A and B on the rough bed, settled from the SPEC §2 "
+        f"N = {n} disks of materials A and B on the rough bed, settled from the spec §2 "
         "random loose state and again after one 3 % tap; sampled with advance(0.05) and "
         "finished with settle(). Overlaps and contacts are computed from the final "
         "positions with a KD-tree, independently of the engine. Energy E = K + U must never "

@@ -1,6 +1,6 @@
 """Analytic and reference results the validation cases compare against.
 
-Units: those of SPEC §1 (m = 1; lengths, times and speeds in whatever units the
+Units: those of spec §1 (m = 1; lengths, times and speeds in whatever units the
 caller uses consistently).  "Temperature" T is the kinetic temperature k_B T
 per degree of freedom: in 2D a disk's translational kinetic energy is
 m <v²>/2 = T_tr, its rotational one I <ω²>/2 = T_rot / 2.
@@ -196,7 +196,7 @@ def haff_T_of_c(c, eps, T0=1.0):
     """Temperature of smooth inelastic disks after c collisions per particle.
 
     Derivation (2D, constant ε, molecular chaos).  A collision removes
-    ΔE = (m/4)(1 − ε²) g_n² (SPEC §3).  Collisions sample the normal relative
+    ΔE = (m/4)(1 − ε²) g_n² (spec §3).  Collisions sample the normal relative
     speed with the flux weight |g_n|: with g_n Gaussian of variance 2T/m the
     collision-averaged ⟨g_n²⟩_c = ∫ g³ e^{−g²/4T} / ∫ g e^{−g²/4T} = 4T/m, so a
     collision removes (1 − ε²) T on average.  The N disks hold E = N T
@@ -255,7 +255,7 @@ def haff_T_of_t(t, tau, T0=1.0):
 def rough_coefficients(eps, beta, q=0.5):
     """Coefficients of the two-temperature cooling of rough disks in 2D.
 
-    Derivation (constant ε and β, equal disks m, radius a, I = q m a², SPEC §3
+    Derivation (constant ε and β, equal disks m, radius a, I = q m a², spec §3
     rule with η = q(1 + β)/(2(1 + q)); molecular chaos with Maxwellian,
     uncorrelated translational velocities (variance T_tr/m per component) and
     spins (variance T_rot/I)).  Writing v12 = v1 − v2, Ω = ω1 + ω2,
@@ -368,7 +368,7 @@ def rough_ratio_of_c(c, eps, beta, R0, q=0.5):
 
 # ============================================================ bouncing disk
 def eps_walton(v: float, eps0: float, v0: float | None) -> float:
-    """Normal restitution of SPEC §3 / paper Eq. (A4), written independently of
+    """Normal restitution of spec §3 / paper Eq. (A4), written independently of
     the engine: ε = 1 − (1 − ε0)(v/v0)^(1/5) for v ≤ v0, ε0 (v/v0)^(−1/4) above;
     constant ε0 when ``v0`` is None."""
     if v0 is None:
