@@ -17,10 +17,10 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from compare import config
 from compare._voronoi_kernels import _safe_grid
+from compare.jit import njit
 
 
 @njit(cache=True)

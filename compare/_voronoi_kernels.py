@@ -49,7 +49,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
+
+from compare.jit import njit
 
 
 # ==========================================================================

@@ -16,11 +16,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike
 
 from compare import config as cfg
 from compare._stats_common import _AsDict, _configs, _positive_int
+from compare.jit import njit
 
 __all__ = ["PermutationResult", "permutation_test_configurations"]
 

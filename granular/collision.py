@@ -25,8 +25,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from compare.jit import njit
 from granular import config
 from granular.arguments import as_real
 from granular.material import Material, _restitution

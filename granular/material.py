@@ -12,8 +12,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from numba import njit
-
+from compare.jit import njit
 from granular import config
 
 __all__ = [

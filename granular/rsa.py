@@ -6,11 +6,12 @@ spec §2) and the loose starts of tests and benchmarks.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
+from compare.jit import njit
 
-@numba.njit(cache=True)
+
+@njit(cache=True)
 def _rsa_kernel(cand, d, period, ncx, ncy, cell_w, cell_h, y_lo, grid, counts, out, n_out):
     """Accept candidates in order when they overlap no accepted disk.
 

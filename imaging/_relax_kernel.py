@@ -9,7 +9,8 @@ minimum-image distances on periodic axes and harmonic walls on the others.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from compare.jit import njit
 
 # FIRE parameters (Bitzek et al. 2006, Table I defaults; dt in the units of
 # the unit-stiffness, unit-mass harmonic contacts: stable for dt < ~0.6)

@@ -10,7 +10,8 @@ pixel area, i.e. ~0.002 px in radius for r = 47 px).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from compare.jit import njit
 
 
 @njit(cache=True)

@@ -525,10 +525,9 @@ def test_clip_and_circle_tolerances_are_read_from_config_when_called(monkeypatch
 def _kernel_global_problems(module: types.ModuleType) -> list[str]:
     """Globals read by the @njit kernels defined in ``module`` that are not allowed.
 
-    Allowed: modules (np, math), builtins, numba's prange and kernels defined in
-    the same file. A constant would be frozen into the on-disk cache; a kernel
-    from another file would be too, since Numba's cache does not notice edits
-    of other files.
+    Allowed: modules (np, math), builtins, numba's prange and other kernels
+    (whose edits ``compare.jit`` keys the cache on). A constant would be frozen
+    into the compiled code: tolerances reach the kernels as arguments.
     """
     problems = []
     for name, fn in vars(module).items():
@@ -549,19 +548,17 @@ def _kernel_global_problems(module: types.ModuleType) -> list[str]:
             if isinstance(value, types.ModuleType) or value is numba.prange:
                 continue
             if numba.extending.is_jitted(value):
-                if value.py_func.__code__.co_filename != code.co_filename:
-                    problems.append(f"{name} calls {g}, a kernel of another file")
                 continue
             problems.append(f"{name} reads global {g} = {value!r}")
     return problems
 
 
 @pytest.mark.parametrize("module", [_voronoi_kernels, _voronoi_domain])
-def test_kernels_read_no_module_constants_and_call_only_kernels_of_their_file(module):
+def test_kernels_read_no_module_constants(module):
     assert _kernel_global_problems(module) == []
 
 
-def test_kernel_global_check_catches_a_constant_and_a_foreign_kernel():
+def test_kernel_global_check_catches_a_constant():
     mod = types.ModuleType("fake_kernels")
     exec(
         "import numba\n"
@@ -577,4 +574,4 @@ def test_kernel_global_check_catches_a_constant_and_a_foreign_kernel():
     )
     problems = _kernel_global_problems(mod)
     assert any("reads global TOL" in p for p in problems)
-    assert any("calls _push, a kernel of another file" in p for p in problems)
+    assert not any(p.startswith("j ") for p in problems)  # calling a kernel is fine
