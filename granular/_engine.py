@@ -1,16 +1,11 @@
 """Numba kernels of the event-driven engine (private; see :mod:`granular.system`).
 
-Design (notes/event-driven.md):
+Design (notes/event-driven.md); the state arrays, their column indices and
+their allocation are in :mod:`granular._layout`.  Numba's cache
+(``cache=True``) does not see a change in another module: ``run`` inlines the
+kernels of the modules it imports, so after editing one of them clear the
+cache (``NUMBA_CACHE_DIR``, ``make clean``), or the runs keep the old code.
 
-* **Flat state, delayed states** (Lubachevsky 1991).  ``fs[i] = (x, y, vx, vy, ω,
-  t_local, t_last_collision, status)`` (status mirrored as a float so the
-  neighbour loop touches one cache line per neighbour) is disk i's state at its own last event time;
-  a disk is advanced only when it takes part in an event.  ``ist[i] = (status,
-  column, row, counter, n_low, n_collisions, n_fast, cell)`` (cell = the index
-  of its neighbourhood array, column * ny + row mod ny, kept so that no
-  prediction divides by ny).  Rows 0..N-1 are the
-  mobile disks, rows N..M-1 the bed disks (status FIXED).  One 64-byte row per
-  disk and dtype, so a disk's state is one cache line.
 * **Cell grid** with square-ish cells of side ≥ d; x is periodic with ``nx``
   columns; rows are periodic with ``ny`` rows when y is periodic, otherwise the
   (unbounded) row index ``kr`` is hashed modulo ``ny`` (an "infinitely tall" grid:
@@ -79,43 +74,92 @@ import math
 import numpy as np
 from numba import njit
 
+from granular._layout import (
+    EV_FLOOR,
+    EV_NONE,
+    EV_PAIR,
+    EV_STATIC,
+    EV_XM,
+    EV_XP,
+    EV_YM,
+    EV_YP,
+    F_MAXOVL,
+    F_TIME,
+    F_VIRIAL,
+    FIXED,
+    FROZEN,
+    FST,
+    FT,
+    FTC,
+    FVX,
+    FVY,
+    FW,
+    FX,
+    FY,
+    I_FLOOR,
+    I_LEAF0,
+    I_M,
+    I_N,
+    I_NX,
+    I_NY,
+    I_PERY,
+    I_RESTN,
+    I_ZENON,
+    ICELL,
+    ICI,
+    ICNT,
+    IFAST,
+    IKR,
+    ILOW,
+    INCOLL,
+    INF,
+    IST,
+    MOVING,
+    NF,
+    P_BETA0,
+    P_CH,
+    P_CW,
+    P_D,
+    P_EPS0,
+    P_ETR,
+    P_ETT,
+    P_G,
+    P_H,
+    P_L,
+    P_MU,
+    P_OVTOL,
+    P_Q,
+    P_SHX,
+    P_SHY,
+    P_V0,
+    P_VCUT,
+    P_VDET,
+    P_ZDT,
+    S_BED,
+    S_CELL,
+    S_CLAMP,
+    S_DETACH,
+    S_ELASTIC,
+    S_EVENTS,
+    S_FLOOR,
+    S_FORCED,
+    S_FREEZE,
+    S_GRAZE,
+    S_NMOVING,
+    S_OVERLAP,
+    S_PAIR,
+    S_POPPED,
+    S_RESTOBS,
+    S_STALE,
+    S_WALL,
+    _aligned_zeros,
+)
 from granular.collision import _pair_kernel, _wall_kernel
 
-# ---- column indices of fs (float64 state) ----
-FX, FY, FVX, FVY, FW, FT, FTC, FST = 0, 1, 2, 3, 4, 5, 6, 7
-NF = 8
-# ---- column indices of ist (int64 state) ----
-IST, ICI, IKR, ICNT, ILOW, INCOLL, IFAST, ICELL = 0, 1, 2, 3, 4, 5, 6, 7
-NI = 8
-# ---- status ----
-MOVING, FROZEN, FIXED = 0, 1, 2
-# ---- event types (ei[:, 0]) ----
-EV_NONE, EV_PAIR, EV_STATIC, EV_FLOOR, EV_XP, EV_XM, EV_YP, EV_YM = 0, 1, 2, 3, 4, 5, 6, 7
-# ---- fpar ----
-(P_D, P_L, P_H, P_G, P_EPS0, P_MU, P_BETA0, P_V0, P_Q, P_CW, P_CH, P_VCUT, P_VDET,
- P_ETT, P_ETR, P_ZDT, P_OVTOL) = range(17)
-P_SHX = 17  # fpar[P_SHX + code & 15]: x shift of a neighbourhood entry (see set_shifts)
-P_SHY = 33  # fpar[P_SHY + code & 15]: its y shift
-NFPAR = 49
-# ---- ipar ----
-I_N, I_M, I_NX, I_NY, I_PERY, I_FLOOR, I_LEAF0, I_RESTN, I_ZENON = range(9)
-NIPAR = 9
-# ---- stats (int64) ----
-(S_EVENTS, S_PAIR, S_WALL, S_FLOOR, S_BED, S_RESTOBS, S_CELL, S_STALE, S_OVERLAP,
- S_CLAMP, S_GRAZE, S_DETACH, S_ELASTIC, S_FREEZE, S_FORCED, S_NMOVING, S_POPPED) = range(17)
-NSTATS = 17
-STAT_NAMES = ("events", "pair_collisions", "wall_collisions", "floor_collisions",
-              "bed_collisions", "rest_disk_collisions", "cell_crossings", "stale_events",
-              "overlap_corrections", "time_clamps", "grazes_skipped", "detachments",
-              "elastic_cutoffs", "freezes", "forced_rests", "n_moving", "popped")
-# ---- fstats ----
-F_TIME, F_VIRIAL, F_MAXOVL = 0, 1, 2
-NFSTATS = 4
 # ---- run modes / return codes ----
 MODE_ADVANCE, MODE_SETTLE = 0, 1
 RC_OK, RC_AT_REST, RC_MAX_EVENTS, RC_NO_EVENTS, RC_GROW = 0, 1, 2, 3, 4
 
-INF = math.inf
 # neighbourhood arrays: at least this many int32 entries per cell (16 = one cache
 # line), and this much room above the largest count at construction; a crossing
 # that would overflow returns RC_GROW and the caller widens.  Measured: slack 3
@@ -1171,38 +1215,6 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
     fstats[F_TIME] = now
     return code
 
-
-def _aligned_zeros(shape, dtype, align=64):
-    """Zeroed C-contiguous array whose data starts on a cache-line boundary, so
-    each 64-byte disk row of ``fs``/``ist`` is exactly one cache line."""
-    dtype = np.dtype(dtype)
-    nbytes = int(np.prod(shape)) * dtype.itemsize
-    buf = np.zeros(nbytes + align, dtype=np.uint8)
-    off = (-buf.ctypes.data) % align
-    return buf[off:off + nbytes].view(dtype).reshape(shape)
-
-
-def empty_arrays(M: int, N: int, P: int, ncells: int):
-    """Allocate the kernel arrays for M disks (N mobile), P calendar leaves (a
-    power of 4) and ncells cells: float state, int state, events, neighbourhood
-    arrays with 0 columns (see ``widen_nbh``), their counts, entry positions,
-    tournament tree (winner indices and keys)."""
-    fs = _aligned_zeros((M, NF), np.float64)
-    ist = _aligned_zeros((M, NI), np.int64)
-    et = _aligned_zeros((max(P, N + 1),), np.float64)  # 4-disk groups on 32-byte lines
-    et[:] = np.inf
-    ei = np.zeros((N + 1, 3), dtype=np.int64)
-    nbc = np.zeros((ncells, 0), dtype=np.int32)
-    nbn = np.zeros(ncells, dtype=np.int64)
-    epos = _aligned_zeros((M, 16), np.int16)  # slots 0..8 used (see NBH_MAX_CAP)
-    # the 4-ary tree's internal nodes, placed so that each group of four
-    # siblings 4k+1 .. 4k+4 (32 bytes) starts on a 32-byte boundary: one cache
-    # line per match
-    nodes = (P - 1) // 3
-    tree = _aligned_zeros((nodes + 3,), np.int64)[3:]
-    tk = _aligned_zeros((nodes + 3,), np.float64)[3:]
-    tk[:] = np.inf
-    return fs, ist, et, ei, nbc, nbn, epos, tree, tk
 
 
 def set_shifts(fpar: np.ndarray) -> None:

@@ -68,6 +68,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from granular import _engine as E
+from granular import _layout as lay
 from granular import config
 from granular.arguments import as_real
 from granular.material import Material
@@ -386,55 +387,55 @@ class System:
         if m_all >= 2**23:
             raise ValueError(f"N + bed disks = {m_all} is too many: the engine's cell arrays "
                              f"hold fewer than 2**23 = 8388608 disks.")
-        fs, ist, et, ei, nbc, nbn, epos, tree, tk = E.empty_arrays(m_all, n, p_tree, nx * ny)
-        fs[:n, E.FX] = pos[:, 0]
-        fs[:n, E.FY] = pos[:, 1]
-        fs[:n, E.FVX] = vel[:, 0]
-        fs[:n, E.FVY] = vel[:, 1]
-        fs[:n, E.FW] = om
-        fs[n:, E.FX] = bed_x
-        fs[n:, E.FY] = 0.0
-        fs[:, E.FTC] = -np.inf
-        ist[:n, E.IST] = E.MOVING
-        ist[n:, E.IST] = E.FIXED
-        fs[:n, E.FST] = E.MOVING
-        fs[n:, E.FST] = E.FIXED
+        fs, ist, et, ei, nbc, nbn, epos, tree, tk = lay.empty_arrays(m_all, n, p_tree, nx * ny)
+        fs[:n, lay.FX] = pos[:, 0]
+        fs[:n, lay.FY] = pos[:, 1]
+        fs[:n, lay.FVX] = vel[:, 0]
+        fs[:n, lay.FVY] = vel[:, 1]
+        fs[:n, lay.FW] = om
+        fs[n:, lay.FX] = bed_x
+        fs[n:, lay.FY] = 0.0
+        fs[:, lay.FTC] = -np.inf
+        ist[:n, lay.IST] = lay.MOVING
+        ist[n:, lay.IST] = lay.FIXED
+        fs[:n, lay.FST] = lay.MOVING
+        fs[n:, lay.FST] = lay.FIXED
 
-        fpar = np.zeros(E.NFPAR)
-        fpar[E.P_D] = d
-        fpar[E.P_L] = period
-        fpar[E.P_H] = 0.0 if height is None else height
-        fpar[E.P_G] = gravity
-        fpar[E.P_EPS0] = material.eps0
-        fpar[E.P_MU] = material.mu
-        fpar[E.P_BETA0] = material.beta0
-        fpar[E.P_V0] = material.v0_kernel
-        fpar[E.P_Q] = material.q
-        fpar[E.P_CW] = cw
-        fpar[E.P_CH] = ch
+        fpar = np.zeros(lay.NFPAR)
+        fpar[lay.P_D] = d
+        fpar[lay.P_L] = period
+        fpar[lay.P_H] = 0.0 if height is None else height
+        fpar[lay.P_G] = gravity
+        fpar[lay.P_EPS0] = material.eps0
+        fpar[lay.P_MU] = material.mu
+        fpar[lay.P_BETA0] = material.beta0
+        fpar[lay.P_V0] = material.v0_kernel
+        fpar[lay.P_Q] = material.q
+        fpar[lay.P_CW] = cw
+        fpar[lay.P_CH] = ch
         # elastic cutoff only for constant restitution: ε(v) of Eq. (A4) already
         # tends to 1 at low speed, which is the paper's cure for inelastic collapse
-        fpar[E.P_VCUT] = config.ZENO_SPEED if material.v0 is None else 0.0
-        fpar[E.P_VDET] = config.DETACH_SPEED
-        fpar[E.P_ETT] = config.REST_ENERGY_TRANS
-        fpar[E.P_ETR] = config.REST_ENERGY_ROT
-        fpar[E.P_ZDT] = config.ZENO_GUARD_DT
-        fpar[E.P_OVTOL] = config.OVERLAP_COUNT_TOL
+        fpar[lay.P_VCUT] = config.ZENO_SPEED if material.v0 is None else 0.0
+        fpar[lay.P_VDET] = config.DETACH_SPEED
+        fpar[lay.P_ETT] = config.REST_ENERGY_TRANS
+        fpar[lay.P_ETR] = config.REST_ENERGY_ROT
+        fpar[lay.P_ZDT] = config.ZENO_GUARD_DT
+        fpar[lay.P_OVTOL] = config.OVERLAP_COUNT_TOL
         E.set_shifts(fpar)
-        ipar = np.zeros(E.NIPAR, dtype=np.int64)
-        ipar[E.I_N] = n
-        ipar[E.I_M] = m_all
-        ipar[E.I_NX] = nx
-        ipar[E.I_NY] = ny
-        ipar[E.I_PERY] = 0 if height is None else 1
-        ipar[E.I_FLOOR] = 1 if floor else 0
-        ipar[E.I_LEAF0] = (p_tree - 1) // 3  # internal nodes; disk i is child B + i
-        ipar[E.I_RESTN] = config.REST_COLLISIONS
-        ipar[E.I_ZENON] = config.ZENO_GUARD_COLLISIONS
+        ipar = np.zeros(lay.NIPAR, dtype=np.int64)
+        ipar[lay.I_N] = n
+        ipar[lay.I_M] = m_all
+        ipar[lay.I_NX] = nx
+        ipar[lay.I_NY] = ny
+        ipar[lay.I_PERY] = 0 if height is None else 1
+        ipar[lay.I_FLOOR] = 1 if floor else 0
+        ipar[lay.I_LEAF0] = (p_tree - 1) // 3  # internal nodes; disk i is child B + i
+        ipar[lay.I_RESTN] = config.REST_COLLISIONS
+        ipar[lay.I_ZENON] = config.ZENO_GUARD_COLLISIONS
         self._fpar = fpar
         self._ipar = ipar
-        self._stats = np.zeros(E.NSTATS, dtype=np.int64)
-        self._fstats = np.zeros(E.NFSTATS)
+        self._stats = np.zeros(lay.NSTATS, dtype=np.int64)
+        self._fstats = np.zeros(lay.NFSTATS)
 
         nbc = E.widen_nbh(nbc, int(E.assign_cells(fs, ist, nbn, fpar, ipar)))
         E.build_cells(fs, ist, nbc, nbn, epos, fpar, ipar)
@@ -449,7 +450,7 @@ class System:
         # neighbours are close in memory (measured: at N = 16000 random order
         # costs ~1.5x per event).  Deterministic; the public arrays are in the
         # caller's order (``self._inv``).
-        key = ist[:n, E.IKR] * nx + ist[:n, E.ICI]
+        key = ist[:n, lay.IKR] * nx + ist[:n, lay.ICI]
         perm = np.argsort(key, kind="stable")
         fs[:n] = fs[:n][perm]
         ist[:n] = ist[:n][perm]
@@ -492,33 +493,33 @@ class System:
     @property
     def omegas(self) -> np.ndarray:
         """Angular velocities at :attr:`time`, shape (N,), units √(g/L)."""
-        return self._arrays[0][: self.n_disks, E.FW][self._inv]
+        return self._arrays[0][: self.n_disks, lay.FW][self._inv]
 
     @property
     def at_rest(self) -> np.ndarray:
         """True for disks frozen by the rest rule, shape (N,)."""
-        return self._arrays[1][: self.n_disks, E.IST][self._inv] == E.FROZEN
+        return self._arrays[1][: self.n_disks, lay.IST][self._inv] == lay.FROZEN
 
     @property
     def time(self) -> float:
         """Current time, units √(L/g)."""
-        return float(self._fstats[E.F_TIME])
+        return float(self._fstats[lay.F_TIME])
 
     @property
     def n_events(self) -> int:
-        return int(self._stats[E.S_EVENTS])
+        return int(self._stats[lay.S_EVENTS])
 
     @property
     def n_collisions(self) -> int:
-        return int(self._stats[E.S_PAIR])
+        return int(self._stats[lay.S_PAIR])
 
     @property
     def n_wall_collisions(self) -> int:
-        return int(self._stats[E.S_WALL])
+        return int(self._stats[lay.S_WALL])
 
     @property
     def virial(self) -> float:
-        return float(self._fstats[E.F_VIRIAL])
+        return float(self._fstats[lay.F_VIRIAL])
 
     @property
     def bed_x(self) -> np.ndarray:
@@ -528,7 +529,7 @@ class System:
     @property
     def collisions_per_disk(self) -> np.ndarray:
         """Cumulative collisions each mobile disk took part in, shape (N,)."""
-        return self._arrays[1][: self.n_disks, E.INCOLL][self._inv]
+        return self._arrays[1][: self.n_disks, lay.INCOLL][self._inv]
 
     @property
     def kinetic_energy(self) -> float:
@@ -536,12 +537,12 @@ class System:
         fs = self._arrays[0][: self.n_disks]
         a = 0.5 * self.d
         return float(0.5 * np.sum(fs[:, 2] ** 2 + fs[:, 3] ** 2)
-                     + 0.5 * self.material.q * a * a * np.sum(fs[:, E.FW] ** 2))
+                     + 0.5 * self.material.q * a * a * np.sum(fs[:, lay.FW] ** 2))
 
     @property
     def potential_energy(self) -> float:
         """Gravitational potential energy Σ m g y (y from the floor), units m g L."""
-        return float(self.gravity * np.sum(self._arrays[0][: self.n_disks, E.FY]))
+        return float(self.gravity * np.sum(self._arrays[0][: self.n_disks, lay.FY]))
 
     def min_distance(self) -> tuple[float, float]:
         """(smallest centre distance of a mobile disk to any disk, lowest centre y)
@@ -552,17 +553,17 @@ class System:
 
     def counters(self) -> dict:
         """All cumulative engine counters by name."""
-        return {name: int(v) for name, v in zip(E.STAT_NAMES, self._stats, strict=True)}
+        return {name: int(v) for name, v in zip(lay.STAT_NAMES, self._stats, strict=True)}
 
     # ------------------------------------------------------------------ running
     def _run(self, t_end: float, max_events: int, mode: int) -> RunSummary:
         fs, ist, et, ei, nbc, nbn, epos, tree, tk = self._arrays
         before = self._stats.copy()
-        coll0 = ist[: self.n_disks, E.INCOLL].copy()
+        coll0 = ist[: self.n_disks, lay.INCOLL].copy()
         t0 = self.time
         w0 = _time.perf_counter()
         while True:
-            budget = int(max_events) - int(self._stats[E.S_POPPED] - before[E.S_POPPED])
+            budget = int(max_events) - int(self._stats[lay.S_POPPED] - before[lay.S_POPPED])
             code = E.run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, self._fpar, self._ipar,
                          self._stats, self._fstats, float(t_end), budget, int(mode))
             if code != E.RC_GROW:
@@ -581,7 +582,7 @@ class System:
             reason = "no_events" if mode == E.MODE_SETTLE else "time"
         else:
             reason = "time"
-        per = (ist[: self.n_disks, E.INCOLL] - coll0).astype(np.float64)
+        per = (ist[: self.n_disks, lay.INCOLL] - coll0).astype(np.float64)
         tot = per.sum()
         k = max(1, math.ceil(0.01 * per.size))
         top = np.sort(per)[::-1][:k].sum()
@@ -591,23 +592,23 @@ class System:
             "max": float(per.max()), "top1pct_share": float(top / tot) if tot > 0 else 0.0,
         }
         return RunSummary(
-            events=int(delta[E.S_EVENTS]), pair_collisions=int(delta[E.S_PAIR]),
-            wall_collisions=int(delta[E.S_WALL]), floor_collisions=int(delta[E.S_FLOOR]),
-            bed_collisions=int(delta[E.S_BED]), rest_disk_collisions=int(delta[E.S_RESTOBS]),
-            cell_crossings=int(delta[E.S_CELL]), stale_events=int(delta[E.S_STALE]),
+            events=int(delta[lay.S_EVENTS]), pair_collisions=int(delta[lay.S_PAIR]),
+            wall_collisions=int(delta[lay.S_WALL]), floor_collisions=int(delta[lay.S_FLOOR]),
+            bed_collisions=int(delta[lay.S_BED]), rest_disk_collisions=int(delta[lay.S_RESTOBS]),
+            cell_crossings=int(delta[lay.S_CELL]), stale_events=int(delta[lay.S_STALE]),
             time=self.time, duration=self.time - t0, wall_seconds=wall,
             all_at_rest=bool(at_rest.all()), reason=reason, n_at_rest=int(at_rest.sum()),
-            freezes=int(delta[E.S_FREEZE]),
+            freezes=int(delta[lay.S_FREEZE]),
             corrections={
-                "overlap_corrections": int(delta[E.S_OVERLAP]),
-                "max_overlap_d": float(self._fstats[E.F_MAXOVL] / self.d),
-                "time_clamps": int(delta[E.S_CLAMP]),
-                "grazes_skipped": int(delta[E.S_GRAZE]),
+                "overlap_corrections": int(delta[lay.S_OVERLAP]),
+                "max_overlap_d": float(self._fstats[lay.F_MAXOVL] / self.d),
+                "time_clamps": int(delta[lay.S_CLAMP]),
+                "grazes_skipped": int(delta[lay.S_GRAZE]),
             },
             zeno={
-                "detachments": int(delta[E.S_DETACH]),
-                "elastic_cutoffs": int(delta[E.S_ELASTIC]),
-                "forced_rests": int(delta[E.S_FORCED]),
+                "detachments": int(delta[lay.S_DETACH]),
+                "elastic_cutoffs": int(delta[lay.S_ELASTIC]),
+                "forced_rests": int(delta[lay.S_FORCED]),
             },
             events_per_disk=epd,
         )
