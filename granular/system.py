@@ -67,9 +67,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from granular import _cells, config
 from granular import _engine as E
 from granular import _layout as lay
-from granular import config
 from granular.arguments import as_real
 from granular.material import Material
 from granular.rsa import random_sequential_addition
@@ -421,7 +421,7 @@ class System:
         fpar[lay.P_ETR] = config.REST_ENERGY_ROT
         fpar[lay.P_ZDT] = config.ZENO_GUARD_DT
         fpar[lay.P_OVTOL] = config.OVERLAP_COUNT_TOL
-        E.set_shifts(fpar)
+        _cells.set_shifts(fpar)
         ipar = np.zeros(lay.NIPAR, dtype=np.int64)
         ipar[lay.I_N] = n
         ipar[lay.I_M] = m_all
@@ -437,8 +437,8 @@ class System:
         self._stats = np.zeros(lay.NSTATS, dtype=np.int64)
         self._fstats = np.zeros(lay.NFSTATS)
 
-        nbc = E.widen_nbh(nbc, int(E.assign_cells(fs, ist, nbn, fpar, ipar)))
-        E.build_cells(fs, ist, nbc, nbn, epos, fpar, ipar)
+        nbc = _cells.widen_nbh(nbc, int(_cells.assign_cells(fs, ist, nbn, fpar, ipar)))
+        _cells.build_cells(fs, ist, nbc, nbn, epos, fpar, ipar)
         i, j, r = E.first_overlap(fs, ist, nbc, nbn, fpar, ipar, config.OVERLAP_TOL)
         if i >= 0:
             if j < n:
@@ -455,8 +455,8 @@ class System:
         fs[:n] = fs[:n][perm]
         ist[:n] = ist[:n][perm]
         self._inv = np.argsort(perm, kind="stable")
-        E.assign_cells(fs, ist, nbn, fpar, ipar)
-        E.build_cells(fs, ist, nbc, nbn, epos, fpar, ipar)
+        _cells.assign_cells(fs, ist, nbn, fpar, ipar)
+        _cells.build_cells(fs, ist, nbc, nbn, epos, fpar, ipar)
         E.init_events(fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, self._stats, self._fstats)
         self._arrays = (fs, ist, et, ei, nbc, nbn, epos, tree, tk)
 
@@ -569,7 +569,7 @@ class System:
             if code != E.RC_GROW:
                 break
             # a crossing into a crowded cell: widen the neighbourhood arrays, go on
-            nbc = E.widen_nbh(nbc, 2 * nbc.shape[1])
+            nbc = _cells.widen_nbh(nbc, 2 * nbc.shape[1])
             self._arrays = (fs, ist, et, ei, nbc, nbn, epos, tree, tk)
         wall = _time.perf_counter() - w0
         delta = self._stats - before

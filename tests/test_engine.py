@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from granular import MATERIAL_A, MATERIAL_B, Material, System, config
+from granular import MATERIAL_A, MATERIAL_B, Material, System, _cells, config
 from granular import _engine as E
 from granular.system import _loose_positions, make_rough_bed
 
@@ -360,10 +360,10 @@ def test_neighbourhood_arrays_refuse_more_entries_than_positions_can_hold():
     """Entry positions are int16: widening past NBH_MAX_CAP is a clear error,
     not a silent wrap-around; up to the limit the entries are kept."""
     nbc = np.arange(32, dtype=np.int32).reshape(2, 16)
-    wide = E.widen_nbh(nbc, 100)
+    wide = _cells.widen_nbh(nbc, 100)
     assert wide.shape[1] >= 100 and np.array_equal(wide[:, :16], nbc)
     with pytest.raises(ValueError, match="at most 32767"):
-        E.widen_nbh(nbc, E.NBH_MAX_CAP)
+        _cells.widen_nbh(nbc, _cells.NBH_MAX_CAP)
 
 
 def test_widening_full_neighbourhood_arrays_mid_run_changes_nothing():
