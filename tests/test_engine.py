@@ -11,8 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from granular import MATERIAL_A, MATERIAL_B, Material, System, _cells, config
-from granular import _engine as E
+from granular import MATERIAL_A, MATERIAL_B, Material, System, _cells, _event_times, config
 from granular.system import _loose_positions, make_rough_bed
 
 D = config.DIAMETER
@@ -443,7 +442,7 @@ def test_parabola_circle_root_never_misses_grazing():
             continue
         for delta in (1e-9, -1e-9, 1e-6, -1e-6):
             d = rmin * (1 + delta)
-            t = E._t_static(r0[0], r0[1], v[0], v[1], h, d, T, 100)
+            t = _event_times._t_static(r0[0], r0[1], v[0], v[1], h, d, T, 100)
             if delta > 0:
                 assert t < T and t <= tmin + 1e-9
                 assert abs(_f(r0, v, h, d, t)) < 1e-12 * d * d + 1e-18
@@ -457,12 +456,12 @@ def test_parabola_circle_root_never_misses_grazing():
 
 def test_parabola_circle_touching_start():
     # touching and moving away: no event now, the disk falls back later
-    t = E._t_static(0.0, D, 0.0, 0.1, 0.5, D, 1.0, 100)
+    t = _event_times._t_static(0.0, D, 0.0, 0.1, 0.5, D, 1.0, 100)
     assert t == pytest.approx(0.2, rel=1e-12)
     # touching, at rest, gravity pulls it in: contact now
-    assert E._t_static(0.0, D, 0.0, 0.0, 0.5, D, 1.0, 100) == 0.0
+    assert _event_times._t_static(0.0, D, 0.0, 0.0, 0.5, D, 1.0, 100) == 0.0
     # touching from below and at rest: it falls away
-    assert E._t_static(0.0, -D, 0.0, 0.0, 0.5, D, 1.0, 100) == math.inf
+    assert _event_times._t_static(0.0, -D, 0.0, 0.0, 0.5, D, 1.0, 100) == math.inf
 
 
 # ----------------------------------------------------------------- validation
