@@ -67,7 +67,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from granular import _cells, config
+from granular import _cells, _distances, config
 from granular import _engine as E
 from granular import _layout as lay
 from granular.arguments import as_real
@@ -439,7 +439,7 @@ class System:
 
         nbc = _cells.widen_nbh(nbc, int(_cells.assign_cells(fs, ist, nbn, fpar, ipar)))
         _cells.build_cells(fs, ist, nbc, nbn, epos, fpar, ipar)
-        i, j, r = E.first_overlap(fs, ist, nbc, nbn, fpar, ipar, config.OVERLAP_TOL)
+        i, j, r = _distances.first_overlap(fs, ist, nbc, nbn, fpar, ipar, config.OVERLAP_TOL)
         if i >= 0:
             if j < n:
                 raise ValueError(f"disks {i} and {j} overlap: centre distance {r!r} < d = {d} "
@@ -548,7 +548,8 @@ class System:
         """(smallest centre distance of a mobile disk to any disk, lowest centre y)
         at :attr:`time`, units L.  A diagnostic for overlap tests."""
         fs, ist, _, _, nbc, nbn, _, _, _ = self._arrays
-        dmin, ymin = E.min_pair_distance(fs, ist, nbc, nbn, self._fpar, self._ipar, self.time)
+        dmin, ymin = _distances.min_pair_distance(fs, ist, nbc, nbn, self._fpar, self._ipar,
+                                                  self.time)
         return float(dmin), float(ymin)
 
     def counters(self) -> dict:
