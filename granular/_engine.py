@@ -1,20 +1,25 @@
-"""Numba kernels of the event-driven engine (private; see :mod:`granular.system`).
+"""Event loop of the event-driven engine (private; see :mod:`granular.system`).
 
-Design (notes/event-driven.md); the pieces the event loop uses are in
+Numba kernels that predict a moving disk's next event (``_predict``), execute
+the events in time order (``run``, from the first predictions of
+``init_events``) and keep the rest rule, the Zeno guard and the detachment
+(``_after_collision``, ``_freeze``, ``_detach``).  Design
+(notes/event-driven.md); the event loop uses
 
-* :mod:`granular._layout`: the state arrays, their column indices and their allocation;
+* :mod:`granular._layout`: the flat, delayed state arrays, their column indices
+  and their allocation;
 * :mod:`granular._cells`: the cell grid and the neighbourhood arrays;
-* :mod:`granular._event_times`: when a disk in flight meets a cell wall, the floor, a disk;
+* :mod:`granular._event_times`: when a disk in flight meets a cell wall, the
+  floor or another disk;
 * :mod:`granular._calendar`: the tournament tree over the disks' next events;
 * :mod:`granular.collision`: the collision rule.
 
-The pair-distance checks on the same arrays (overlaps at construction, the
-smallest distance) are in :mod:`granular._distances`.
-
-Numba's cache
-(``cache=True``) does not see a change in another module: ``run`` inlines the
-kernels of the modules it imports, so after editing one of them clear the
-cache (``NUMBA_CACHE_DIR``, ``make clean``), or the runs keep the old code.
+The pair-distance checks on the same arrays are in :mod:`granular._distances`.
+Numba's cache (``cache=True``) stores in ``run``'s entry the kernels that it
+calls from these modules and the constants it reads there, and does not see a
+change in another module: after editing one of them, remove the cache
+(``NUMBA_CACHE_DIR``, ``.numba_cache`` under the Makefile), or the runs keep
+the old code.
 
 * **Events**: one per moving disk -- its earliest of: cell crossing (vertical
   cell walls linear in t, horizontal ones quadratic under gravity), floor
@@ -156,7 +161,7 @@ MODE_ADVANCE, MODE_SETTLE = 0, 1
 RC_OK, RC_AT_REST, RC_MAX_EVENTS, RC_NO_EVENTS, RC_GROW = 0, 1, 2, 3, 4
 
 
-# =============================================================== state helpers
+# =============================================================== predictions, events
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _min_image(fs, i, k, L, H, iL, iH, per_y):
     """r_i - r_k (stored states) for the nearest periodic image of disk k
@@ -389,8 +394,6 @@ def _detach(i, nx_, ny_, fs, fpar, stats):
 
 
 # =============================================================== first events
-
-
 @njit(cache=True, _nrt=False, error_model="numpy")
 def init_events(fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats, fstats):
     """Predict every moving disk's first event and build the calendar."""

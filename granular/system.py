@@ -5,8 +5,10 @@ in a box periodic in x with period L, optionally periodic in y (``height``), wit
 an optional flat floor at y = 0 and an optional rough bed of fixed disks centred
 on y = 0 (SPEC §2).  Disks fly on parabolas under gravity g along -y and collide
 by the Walton rule of :mod:`granular.collision` (SPEC §3).  The kernels live in
-:mod:`granular._engine`; this module validates input, builds the arrays and
-reports.
+:mod:`granular._engine` (the event loop), :mod:`granular._layout` (the arrays),
+:mod:`granular._cells` (the cell grid), :mod:`granular._event_times`,
+:mod:`granular._calendar` and :mod:`granular._distances`; this module validates
+input, builds the arrays and reports.
 
 Choices that are **ours** (the paper is silent; constants in
 :mod:`granular.config`):
