@@ -1,34 +1,24 @@
-"""Numba kernels of the event-driven engine (private; see :mod:`granular.system`).
+"""Event loop of the event-driven engine (private; see :mod:`granular.system`).
 
-Design (notes/event-driven.md):
+Numba kernels that predict a moving disk's next event (``_predict``), execute
+the events in time order (``run``, from the first predictions of
+``init_events``) and keep the rest rule, the Zeno guard and the detachment
+(``_after_collision``, ``_freeze``, ``_detach``).  Design
+(notes/event-driven.md); the event loop uses
 
-* **Flat state, delayed states** (Lubachevsky 1991).  ``fs[i] = (x, y, vx, vy, ω,
-  t_local, t_last_collision, status)`` (status mirrored as a float so the
-  neighbour loop touches one cache line per neighbour) is disk i's state at its own last event time;
-  a disk is advanced only when it takes part in an event.  ``ist[i] = (status,
-  column, row, counter, n_low, n_collisions, n_fast, cell)`` (cell = the index
-  of its neighbourhood array, column * ny + row mod ny, kept so that no
-  prediction divides by ny).  Rows 0..N-1 are the
-  mobile disks, rows N..M-1 the bed disks (status FIXED).  One 64-byte row per
-  disk and dtype, so a disk's state is one cache line.
-* **Cell grid** with square-ish cells of side ≥ d; x is periodic with ``nx``
-  columns; rows are periodic with ``ny`` rows when y is periodic, otherwise the
-  (unbounded) row index ``kr`` is hashed modulo ``ny`` (an "infinitely tall" grid:
-  a disk far above lands in the same hashed cell as low disks, which only costs
-  a rejected pair test).  Pair images are chosen from the column/row offsets, so
-  the 3 x 3 neighbourhood is correct for any nx, ny ≥ 1.
-* **Neighbourhood arrays** instead of per-cell linked lists: ``nbc[c, :nbn[c]]``
-  lists every disk of the 3 x 3 cells around cell c, each entry an int32
-  ``(j << 8) | (slot << 4) | shift`` (the periodic image to use is in the entry).
-  A prediction reads one contiguous array and makes one combined test per
-  candidate before the sqrt; walking nine short linked lists mispredicted a
-  branch at the end of each list.  Measured on the elastic gas at N = 4000:
-  238 -> 164 ns per prediction, 1.22e6 -> 1.31e6 collisions/s.  A
-  disk sits in nine arrays and ``epos[j, slot]`` says where: a cell crossing
-  shifts the block (six entries rewritten in place, three O(1) swap-removals,
-  three appends; grids under 3 x 3 cells re-list the disk).  A crossing into a
-  full array returns RC_GROW and the caller widens the arrays.  Limits: N + bed
-  disks < 2**23, at most NBH_MAX_CAP entries per array (int16 positions).
+* :mod:`granular._layout`: the flat, delayed state arrays, their column indices
+  and their allocation;
+* :mod:`granular._cells`: the cell grid and the neighbourhood arrays;
+* :mod:`granular._event_times`: when a disk in flight meets a cell wall, the
+  floor or another disk;
+* :mod:`granular._calendar`: the tournament tree over the disks' next events;
+* :mod:`granular.collision`: the collision rule.
+
+The pair-distance checks on the same arrays are in :mod:`granular._distances`.
+``run`` compiles the kernels it calls from these modules, and the constants it
+reads there, into itself; its cache entry (``compare.jit.njit``) is keyed on
+the sources of all of them, so an edit in any of these modules recompiles it.
+
 * **Events**: one per moving disk -- its earliest of: cell crossing (vertical
   cell walls linear in t, horizontal ones quadratic under gravity), floor
   (quadratic), pair with a moving disk (same gravity ⇒ straight relative motion ⇒
@@ -37,10 +27,6 @@ Design (notes/event-driven.md):
   at the roots of f'' and f' into monotone pieces, so grazing contacts are never
   missed).  Pair events carry the partner's counter for lazy invalidation; a
   disk's counter changes only when its trajectory changes (collision, freeze).
-* **Calendar**: complete 4-ary tournament tree over the N mobile disks (leaf i
-  = disk i, read straight from ``et``; each internal node = index and time of
-  its subtree's earliest event, ties to the lower index so runs are
-  deterministic).  O(log N) per update.
 * **Round-off** (Bannerman et al. 2014): an overlapping/touching pair that is
   approaching collides at once, a receding one gets no event, event times are
   never before "now".  A predicted collision of two moving disks found receding
@@ -49,7 +35,7 @@ Design (notes/event-driven.md):
   (the turning point of an overlapping disk that gravity pulls back) is a
   zero-impulse contact that still counts for the rest rule and the detachment,
   so it cannot repeat forever.  All such corrections are counted.
-* **Rest rule** (SPEC §4) and the Zeno handling (ours) are documented in
+* **Rest rule** (spec §4) and the Zeno handling (ours) are documented in
   :mod:`granular.system` and :mod:`granular.config`.
 * **Where the time goes** (perf, cpu-clock samples on ``run``, elastic gas
   N = 4000 at 2.0e6 collisions/s): the candidate loop of the predictions 42 %
@@ -76,508 +62,103 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-from numba import njit
-
+from compare.jit import njit
+from granular._calendar import _tree_build, _tree_update
+from granular._cells import (
+    _cell_index,
+    _nbh_fits,
+    _nbh_insert,
+    _nbh_move,
+    _nbh_move_fits,
+    _nbh_remove,
+)
+from granular._event_times import _t_floor, _t_line_down, _t_line_up, _t_static, _t_wall_linear
+from granular._layout import (
+    EV_FLOOR,
+    EV_NONE,
+    EV_PAIR,
+    EV_STATIC,
+    EV_XM,
+    EV_XP,
+    EV_YM,
+    EV_YP,
+    F_MAXOVL,
+    F_TIME,
+    F_VIRIAL,
+    FIXED,
+    FROZEN,
+    FST,
+    FT,
+    FTC,
+    FVX,
+    FVY,
+    FW,
+    FX,
+    FY,
+    I_FLOOR,
+    I_LEAF0,
+    I_N,
+    I_NX,
+    I_NY,
+    I_PERY,
+    I_RESTN,
+    I_ZENON,
+    ICELL,
+    ICI,
+    ICNT,
+    IFAST,
+    IKR,
+    ILOW,
+    INCOLL,
+    INF,
+    IST,
+    MOVING,
+    NF,
+    P_BETA0,
+    P_CH,
+    P_CW,
+    P_D,
+    P_EPS0,
+    P_ETR,
+    P_ETT,
+    P_G,
+    P_H,
+    P_L,
+    P_MU,
+    P_OVTOL,
+    P_Q,
+    P_SHX,
+    P_SHY,
+    P_V0,
+    P_VCUT,
+    P_VDET,
+    P_ZDT,
+    S_BED,
+    S_CELL,
+    S_CLAMP,
+    S_DETACH,
+    S_ELASTIC,
+    S_EVENTS,
+    S_FLOOR,
+    S_FORCED,
+    S_FREEZE,
+    S_GRAZE,
+    S_NMOVING,
+    S_OVERLAP,
+    S_PAIR,
+    S_POPPED,
+    S_RESTOBS,
+    S_STALE,
+    S_WALL,
+)
 from granular.collision import _pair_kernel, _wall_kernel
 
-# ---- column indices of fs (float64 state) ----
-FX, FY, FVX, FVY, FW, FT, FTC, FST = 0, 1, 2, 3, 4, 5, 6, 7
-NF = 8
-# ---- column indices of ist (int64 state) ----
-IST, ICI, IKR, ICNT, ILOW, INCOLL, IFAST, ICELL = 0, 1, 2, 3, 4, 5, 6, 7
-NI = 8
-# ---- status ----
-MOVING, FROZEN, FIXED = 0, 1, 2
-# ---- event types (ei[:, 0]) ----
-EV_NONE, EV_PAIR, EV_STATIC, EV_FLOOR, EV_XP, EV_XM, EV_YP, EV_YM = 0, 1, 2, 3, 4, 5, 6, 7
-# ---- fpar ----
-(P_D, P_L, P_H, P_G, P_EPS0, P_MU, P_BETA0, P_V0, P_Q, P_CW, P_CH, P_VCUT, P_VDET,
- P_ETT, P_ETR, P_ZDT, P_OVTOL) = range(17)
-P_SHX = 17  # fpar[P_SHX + code & 15]: x shift of a neighbourhood entry (see set_shifts)
-P_SHY = 33  # fpar[P_SHY + code & 15]: its y shift
-NFPAR = 49
-# ---- ipar ----
-I_N, I_M, I_NX, I_NY, I_PERY, I_FLOOR, I_LEAF0, I_RESTN, I_ZENON = range(9)
-NIPAR = 9
-# ---- stats (int64) ----
-(S_EVENTS, S_PAIR, S_WALL, S_FLOOR, S_BED, S_RESTOBS, S_CELL, S_STALE, S_OVERLAP,
- S_CLAMP, S_GRAZE, S_DETACH, S_ELASTIC, S_FREEZE, S_FORCED, S_NMOVING, S_POPPED) = range(17)
-NSTATS = 17
-STAT_NAMES = ("events", "pair_collisions", "wall_collisions", "floor_collisions",
-              "bed_collisions", "rest_disk_collisions", "cell_crossings", "stale_events",
-              "overlap_corrections", "time_clamps", "grazes_skipped", "detachments",
-              "elastic_cutoffs", "freezes", "forced_rests", "n_moving", "popped")
-# ---- fstats ----
-F_TIME, F_VIRIAL, F_MAXOVL = 0, 1, 2
-NFSTATS = 4
 # ---- run modes / return codes ----
 MODE_ADVANCE, MODE_SETTLE = 0, 1
 RC_OK, RC_AT_REST, RC_MAX_EVENTS, RC_NO_EVENTS, RC_GROW = 0, 1, 2, 3, 4
 
-INF = math.inf
-# neighbourhood arrays: at least this many int32 entries per cell (16 = one cache
-# line), and this much room above the largest count at construction; a crossing
-# that would overflow returns RC_GROW and the caller widens.  Measured: slack 3
-# keeps the elastic gas at 16 entries, 9 doubled them and cost 8 % at N = 16000
-NBH_MIN_CAP = 16
-NBH_SLACK = 3
-# entry positions ``epos`` are int16 in 32-byte rows (one cache line per disk;
-# int32 rows of 36 bytes straddled lines: measured 1.98e6 -> 2.00e6 coll/s)
-NBH_MAX_CAP = 32767
 
-
-# =============================================================== cells / tree
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _wrap(a, n):
-    """Periodic index a in [-1, n] -> (a mod n, image code): 2 if a wrapped up
-    from -1 (seen from there the disk is one period further on), 0 if it wrapped
-    down from n, 1 if it did not wrap."""
-    if a < 0:
-        return a + n, 2
-    if a >= n:
-        return a - n, 0
-    return a, 1
-
-
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _cell_index(ci, kr, ny, per_y):
-    """Index of cell (column ci, row kr)'s neighbourhood array, ``ist[:, ICELL]``:
-    rows are periodic (kr in [0, ny)) or hashed modulo ny."""
-    return ci * ny + (kr if per_y != 0 else kr % ny)
-
-
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _nbh_target(ci, kr, slot, nx, ny, per_y):
-    """Cell A whose neighbourhood array lists a disk of cell (ci, kr) through
-    ``slot`` = 3 (dc + 1) + (dr + 1), A = (ci + dc, kr + dr) wrapped, and the
-    shift code ``(ix << 2) | iy``: seen from A the disk is at x + (ix - 1) L,
-    y + (iy - 1) H (the image a disk of A meets across the periodic edge)."""
-    ac, ix = _wrap(ci + slot // 3 - 1, nx)
-    if per_y != 0:
-        ar, iy = _wrap(kr + slot % 3 - 1, ny)
-    else:
-        ar = (kr + slot % 3 - 1) % ny
-        iy = 1
-    return ac * ny + ar, (ix << 2) | iy
-
-
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _nbh_insert(nbc, nbn, epos, j, ci, kr, nx, ny, per_y):
-    """List disk j (in cell (ci, kr)) in the 9 neighbourhood arrays around it."""
-    for slot in range(9):
-        c, sc = _nbh_target(ci, kr, slot, nx, ny, per_y)
-        m = nbn[c]
-        nbc[c, m] = (j << 8) | (slot << 4) | sc
-        epos[j, slot] = m
-        nbn[c] = m + 1
-
-
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _nbh_drop(nbc, nbn, epos, c, m):
-    """Remove entry m of cell c's array: the array's last entry takes its place
-    and that entry's position record is updated."""
-    last = nbn[c] - 1
-    code = nbc[c, last]
-    nbc[c, m] = code
-    epos[code >> 8, (code >> 4) & 15] = m
-    nbn[c] = last
-
-
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _nbh_remove(nbc, nbn, epos, j, ci, kr, nx, ny, per_y):
-    """Undo ``_nbh_insert`` of disk j (cell (ci, kr))."""
-    for slot in range(9):
-        c, _sc = _nbh_target(ci, kr, slot, nx, ny, per_y)
-        _nbh_drop(nbc, nbn, epos, c, epos[j, slot])
-
-
-def _slot_step(slot: int, off: int) -> bool:
-    """Slot ``slot + off`` is a slot of the same 3 x 3 block (off = +-3: one
-    column, off = +-1: one row within the column)."""
-    if off in (3, -3):
-        return 0 <= slot + off <= 8
-    return 0 <= slot % 3 + off <= 2
-
-
-def _move_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Slot tables of a cell crossing, one row per direction q = type - EV_XP
-    (+x, -x, +y, -y; slot offset ``MOVE_OFF[q]``): the 3 slots of the old
-    block that leave it (``MOVE_DROP``), the 6 new slots s that keep their
-    entry from old slot s + off (``MOVE_KEEP``, in an order that reads each
-    source before it is overwritten) and the 3 new slots that get a new entry
-    (``MOVE_ADD``).  Tables instead of per-slot tests on the direction: those
-    tests were branches that the random direction made unpredictable."""
-    offs = np.array([3, -3, 1, -1], dtype=np.int64)
-    drop = np.zeros((4, 3), dtype=np.int64)
-    keep = np.zeros((4, 6), dtype=np.int64)
-    add = np.zeros((4, 3), dtype=np.int64)
-    for q, off in enumerate(offs):
-        drop[q] = [s for s in range(9) if not _slot_step(s, -off)]
-        order = range(9) if off > 0 else range(8, -1, -1)
-        keep[q] = [s for s in order if _slot_step(s, off)]
-        add[q] = [s for s in order if not _slot_step(s, off)]
-    return offs, drop, keep, add
-
-
-MOVE_OFF, MOVE_DROP, MOVE_KEEP, MOVE_ADD = _move_tables()
-
-
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _nbh_move(nbc, nbn, epos, j, ci0, kr0, ci1, kr1, q, nx, ny, per_y):
-    """Move disk j's entries from the block around cell (ci0, kr0) to the block
-    around the adjacent cell (ci1, kr1) in direction q, for grids of at least
-    3 x 3 cells: new slot s is old slot s + MOVE_OFF[q].  The six shared cells
-    keep their entry, rewritten with the new slot and shift; three entries are
-    removed and three appended (the appended cells are the new row, distinct
-    from the kept ones, so the order of the two loops does not matter)."""
-    off = MOVE_OFF[q]
-    for r in range(3):
-        slot = MOVE_DROP[q, r]
-        c, _sc = _nbh_target(ci0, kr0, slot, nx, ny, per_y)
-        _nbh_drop(nbc, nbn, epos, c, epos[j, slot])
-    for r in range(6):
-        slot = MOVE_KEEP[q, r]
-        c, sc = _nbh_target(ci1, kr1, slot, nx, ny, per_y)
-        m = epos[j, slot + off]
-        nbc[c, m] = (j << 8) | (slot << 4) | sc
-        epos[j, slot] = m
-    for r in range(3):
-        slot = MOVE_ADD[q, r]
-        c, sc = _nbh_target(ci1, kr1, slot, nx, ny, per_y)
-        m = nbn[c]
-        nbn[c] = m + 1
-        nbc[c, m] = (j << 8) | (slot << 4) | sc
-        epos[j, slot] = m
-
-
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _nbh_move_fits(nbn, cap, ci1, kr1, q, nx, ny, per_y):
-    """Whether ``_nbh_move`` into cell (ci1, kr1) in direction q finds room:
-    only its three appended entries add to an array."""
-    room = True
-    for r in range(3):
-        c, _sc = _nbh_target(ci1, kr1, MOVE_ADD[q, r], nx, ny, per_y)
-        room &= nbn[c] < cap
-    return room
-
-
-@njit(cache=True, _nrt=False, error_model="numpy")
-def _nbh_fits(nbn, cap, ci, kr, ci_new, kr_new, nx, ny, per_y):
-    """Whether moving a disk from cell (ci, kr) to (ci_new, kr_new) keeps every
-    neighbourhood array within ``cap`` entries."""
-    roomy = True
-    for slot in range(9):
-        c, _sc = _nbh_target(ci_new, kr_new, slot, nx, ny, per_y)
-        if nbn[c] > cap - 9:
-            roomy = False
-    if roomy:
-        return True
-    for slot in range(9):
-        c, _sc = _nbh_target(ci_new, kr_new, slot, nx, ny, per_y)
-        add = 0
-        for s2 in range(9):
-            c2, _sc2 = _nbh_target(ci_new, kr_new, s2, nx, ny, per_y)
-            if c2 == c:
-                add += 1
-            c2, _sc2 = _nbh_target(ci, kr, s2, nx, ny, per_y)
-            if c2 == c:
-                add -= 1
-        if nbn[c] + add > cap:
-            return False
-    return True
-
-
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _match4(k0, k1, k2, k3, i0, i1, i2, i3):
-    """Winner (key, index) of four (key, index) pairs; ties to the leftmost.
-    Selects between preloaded values, so no branch (with a binary tree looking
-    up ``et[tree[child]]`` the calendar was 24 % of the gas run, measured with
-    perf; four-way halves the levels)."""
-    a = k1 < k0
-    ka = k1 if a else k0
-    ia = i1 if a else i0
-    b = k3 < k2
-    kb = k3 if b else k2
-    ib = i3 if b else i2
-    c = kb < ka
-    return (kb if c else ka), (ib if c else ia)
-
-
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _tree_update(tree, tk, et, B, i):
-    """Disk i's key et[i] changed: replay the matches on its path to the root.
-
-    A 4-ary tournament tree over the P (a power of 4, >= 4) slots of ``et``
-    (disks, then padding at inf): the B = (P - 1) / 3 internal nodes hold their
-    subtree's winner, index in ``tree`` and key in ``tk``; node k's children
-    are 4k+1 .. 4k+4, the root is node 0, and the children B .. B + P - 1 are
-    the disks themselves, read straight from ``et`` (disks 4m .. 4m + 3 are one
-    group of 32 bytes; a stored leaf level would duplicate ``et`` and cost a
-    cache line per update).  Ties go to the leftmost child, i.e. the lower disk
-    index.  Stops once a node is unchanged: its ancestors then see the same
-    keys as before."""
-    k = (B + i - 1) >> 2
-    f = i & ~3  # the first disk of i's group, 4 k + 1 - B
-    key, idx = _match4(et[f], et[f + 1], et[f + 2], et[f + 3], f, f + 1, f + 2, f + 3)
-    if key == tk[k] and idx == tree[k]:
-        return
-    tk[k] = key
-    tree[k] = idx
-    while k > 0:
-        k = (k - 1) >> 2
-        f = 4 * k + 1
-        key, idx = _match4(tk[f], tk[f + 1], tk[f + 2], tk[f + 3],
-                           tree[f], tree[f + 1], tree[f + 2], tree[f + 3])
-        if key == tk[k] and idx == tree[k]:
-            return
-        tk[k] = key
-        tree[k] = idx
-
-
-@njit(cache=True, _nrt=False, error_model="numpy")
-def _tree_build(tree, tk, et, B):
-    """Fill the internal nodes from ``et`` (its P = 3 B + 1 slots)."""
-    for k in range(B - 1, -1, -1):
-        f = 4 * k + 1
-        if f >= B:  # children are disks
-            g = f - B
-            key, idx = _match4(et[g], et[g + 1], et[g + 2], et[g + 3], g, g + 1, g + 2, g + 3)
-        else:
-            key, idx = _match4(tk[f], tk[f + 1], tk[f + 2], tk[f + 3],
-                               tree[f], tree[f + 1], tree[f + 2], tree[f + 3])
-        tree[k] = idx
-        tk[k] = key
-
-
-# =============================================================== time solvers
-@njit(cache=True, _nrt=False, error_model="numpy")
-def _t_pair(rx, ry, ux, uy, d2):
-    """First contact time of |r + u t| = d (straight relative motion), or inf.
-
-    Touching/overlapping and approaching -> 0; receding -> inf.
-    """
-    b = rx * ux + ry * uy
-    if b >= 0.0:
-        return INF
-    c = rx * rx + ry * ry - d2
-    if c <= 0.0:
-        return 0.0
-    u2 = ux * ux + uy * uy
-    disc = b * b - u2 * c
-    if disc <= 0.0:
-        return INF
-    return c / (-b + math.sqrt(disc))
-
-
-@njit(cache=True, _nrt=False, error_model="numpy")
-def _t_pair_lim(rx, ry, ux, uy, d2, tmax):
-    """``_t_pair`` that returns inf early (no sqrt) when the contact cannot come
-    before ``tmax``: t = c / (-b + sqrt(b² - u² c)) >= c / (-2 b)."""
-    b = rx * ux + ry * uy
-    if b >= 0.0:
-        return INF
-    c = rx * rx + ry * ry - d2
-    if c <= 0.0:
-        return 0.0
-    if c >= -2.0 * b * tmax:
-        return INF
-    disc = b * b - (ux * ux + uy * uy) * c
-    if disc <= 0.0:
-        return INF
-    return c / (-b + math.sqrt(disc))
-
-
-@njit(cache=True, _nrt=False, error_model="numpy")
-def _t_line_up(y, vy, g, b):
-    """Time when y + vy t - g t²/2 crosses level b >= y going up, or inf."""
-    if vy <= 0.0:
-        return INF
-    c = b - y
-    if c <= 0.0:
-        return 0.0
-    if g == 0.0:
-        return c / vy
-    disc = vy * vy - 2.0 * g * c
-    if disc < 0.0:
-        return INF
-    return 2.0 * c / (vy + math.sqrt(disc))
-
-
-@njit(cache=True, _nrt=False, error_model="numpy")
-def _t_line_down(y, vy, g, b):
-    """Time when y + vy t - g t²/2 crosses level b <= y going down, or inf."""
-    c = y - b
-    if g == 0.0:
-        if vy >= 0.0:
-            return INF
-        return max(c, 0.0) / (-vy)
-    if c <= 0.0:
-        if vy <= 0.0:
-            return 0.0
-        disc = vy * vy + 2.0 * g * c
-        if disc < 0.0:
-            return vy / g
-        return (vy + math.sqrt(disc)) / g
-    disc = vy * vy + 2.0 * g * c
-    s = math.sqrt(disc)
-    if vy <= 0.0:
-        return 2.0 * c / (s - vy)
-    return (vy + s) / g
-
-
-@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _t_wall_linear(p, v, k, w, down):
-    """Next cell wall of a coordinate p at constant speed v (cells of width w,
-    p in cell k): (time, event type ``down - 1`` (wall above) or ``down``), or
-    (inf, ``down``) if v = 0.  The same arithmetic as the branchy form of
-    ``_predict``, so the same times, but with selects and integer arithmetic
-    only: LLVM turns a select between two event types into a branch."""
-    pos = v > 0.0
-    b = (k + 1) * w if pos else k * w
-    t = (b - p) / (v if v != 0.0 else 1.0)
-    t = t if t > 0.0 else 0.0
-    t = t if v != 0.0 else INF
-    return t, down - pos
-
-
-@njit(cache=True, _nrt=False, error_model="numpy")
-def _t_floor(y, vy, g, a):
-    """Floor contact y(t) = a: like _t_line_down but touching + g>0 + vy=0 -> now."""
-    c = y - a
-    if c <= 0.0 and (vy < 0.0 or (vy == 0.0 and g > 0.0)):
-        return 0.0
-    return _t_line_down(y, vy, g, a)
-
-
-@njit(cache=True, _nrt=False, error_model="numpy")
-def _quartic_root(A, B, C, D, E, lo, hi, deriv, maxit):
-    """Safeguarded Newton for a root of f (deriv=0) or f' (deriv=1) on [lo, hi].
-
-    f(t) = A t⁴ + B t³ + C t² + D t + E; the caller guarantees a sign change.
-    """
-    if deriv == 0:
-        plo = (((A * lo + B) * lo + C) * lo + D) * lo + E
-    else:
-        plo = ((4.0 * A * lo + 3.0 * B) * lo + 2.0 * C) * lo + D
-    slo = plo > 0.0
-    t = lo
-    for _ in range(maxit):
-        if deriv == 0:
-            p = (((A * t + B) * t + C) * t + D) * t + E
-            dp = ((4.0 * A * t + 3.0 * B) * t + 2.0 * C) * t + D
-        else:
-            p = ((4.0 * A * t + 3.0 * B) * t + 2.0 * C) * t + D
-            dp = (12.0 * A * t + 6.0 * B) * t + 2.0 * C
-        if p == 0.0:
-            return t
-        if (p > 0.0) == slo:
-            lo = t
-        else:
-            hi = t
-        if dp != 0.0:
-            tn = t - p / dp
-            if not (tn > lo and tn < hi):
-                tn = 0.5 * (lo + hi)
-        else:
-            tn = 0.5 * (lo + hi)
-        if abs(tn - t) <= 4e-16 * abs(tn) or hi - lo <= 4e-16 * abs(hi):
-            return tn
-        t = tn
-    return t
-
-
-@njit(cache=True, _nrt=False, error_model="numpy")
-def _t_static(rx, ry, vx, vy, h, d, T, maxit):
-    """First contact time in [0, T] of a disk on the parabola r + v t - (0, h t²)
-    (h = g/2, r relative to a fixed circle centre) with |r| = d, or inf."""
-    r2 = rx * rx + ry * ry
-    r = math.sqrt(r2)
-    E = (r - d) * (r + d)
-    D = 2.0 * (rx * vx + ry * vy)
-    if h == 0.0:
-        return _t_pair(rx, ry, vx, vy, d * d)
-    vabs = math.sqrt(vx * vx + vy * vy)
-    if T < INF and r - vabs * T - h * T * T > d:
-        return INF
-    A = h * h
-    B = -2.0 * h * vy
-    C = vx * vx + vy * vy - 2.0 * h * ry
-    if E <= 0.0:
-        if D < 0.0 or (D == 0.0 and C < 0.0):
-            return 0.0
-    if not T < INF:
-        return INF  # (unreachable when g > 0: the caller's horizon is finite)
-    # breakpoints of f' monotonicity: roots of f'' = 12 A t² + 6 B t + 2 C
-    p1 = T
-    p2 = T
-    disc = 9.0 * B * B - 24.0 * A * C
-    if disc > 0.0:
-        s = math.sqrt(disc)
-        q1 = (-3.0 * B - s) / (12.0 * A)
-        q2 = (-3.0 * B + s) / (12.0 * A)
-        if q1 > 0.0 and q1 < T:
-            p1 = q1
-            if q2 > 0.0 and q2 < T:
-                p2 = q2
-        elif q2 > 0.0 and q2 < T:
-            p1 = q2
-    # roots of f' on [0, p1], [p1, p2], [p2, T]  ->  monotone pieces of f
-    e0 = T
-    e1 = T
-    e2 = T
-    ne = 0
-    a_ = 0.0
-    fa = D
-    for seg in range(3):
-        if seg == 0:
-            b_ = p1
-        elif seg == 1:
-            b_ = p2
-        else:
-            b_ = T
-        if b_ <= a_:
-            continue
-        fb = ((4.0 * A * b_ + 3.0 * B) * b_ + 2.0 * C) * b_ + D
-        if (fa < 0.0 and fb > 0.0) or (fa > 0.0 and fb < 0.0):
-            root = _quartic_root(A, B, C, D, E, a_, b_, 1, maxit)
-            if ne == 0:
-                e0 = root
-            elif ne == 1:
-                e1 = root
-            else:
-                e2 = root
-            ne += 1
-        a_ = b_
-        fa = fb
-    # walk the monotone pieces [0,e0], [e0,e1], [e1,e2], [e2,T]
-    a_ = 0.0
-    fa = E
-    for piece in range(4):
-        if piece == 0:
-            b_ = e0
-        elif piece == 1:
-            b_ = e1
-        elif piece == 2:
-            b_ = e2
-        else:
-            b_ = T
-        if b_ < a_:
-            b_ = a_
-        fb = (((A * b_ + B) * b_ + C) * b_ + D) * b_ + E
-        if fb < fa:  # decreasing piece
-            if fa <= 0.0:
-                return a_
-            if fb <= 0.0:
-                return _quartic_root(A, B, C, D, E, a_, b_, 0, maxit)
-        if b_ >= T:
-            break
-        a_ = b_
-        fa = fb
-    return INF
-
-
-# =============================================================== state helpers
+# =============================================================== predictions, events
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _min_image(fs, i, k, L, H, iL, iH, per_y):
     """r_i - r_k (stored states) for the nearest periodic image of disk k
@@ -809,114 +390,7 @@ def _detach(i, nx_, ny_, fs, fpar, stats):
     stats[S_DETACH] += 1
 
 
-# =============================================================== init / checks
-@njit(cache=True, _nrt=False, error_model="numpy")
-def assign_cells(fs, ist, nbn, fpar, ipar):
-    """Assign cells to all M disks (mobile then bed) and count the entries of
-    every neighbourhood array into ``nbn``; returns the largest count."""
-    M = ipar[I_M]
-    nx = ipar[I_NX]
-    ny = ipar[I_NY]
-    per_y = ipar[I_PERY]
-    cw = fpar[P_CW]
-    ch = fpar[P_CH]
-    nbn[:] = 0
-    for i in range(M):
-        ci = int(fs[i, FX] // cw)
-        if ci < 0:
-            ci = 0
-        if ci >= nx:
-            ci = nx - 1
-        kr = int(fs[i, FY] // ch)
-        if per_y != 0:
-            if kr < 0:
-                kr = 0
-            if kr >= ny:
-                kr = ny - 1
-        ist[i, ICI] = ci
-        ist[i, IKR] = kr
-        ist[i, ICELL] = _cell_index(ci, kr, ny, per_y)
-        for slot in range(9):
-            c, _sc = _nbh_target(ci, kr, slot, nx, ny, per_y)
-            nbn[c] += 1
-    most = 0
-    for c in range(nbn.size):
-        if nbn[c] > most:
-            most = nbn[c]
-    return most
-
-
-@njit(cache=True, _nrt=False, error_model="numpy")
-def build_cells(fs, ist, nbc, nbn, epos, fpar, ipar):
-    """Fill the neighbourhood arrays from the cells of ``assign_cells`` (``nbc``
-    must have at least its returned number of columns)."""
-    M = ipar[I_M]
-    nx = ipar[I_NX]
-    ny = ipar[I_NY]
-    per_y = ipar[I_PERY]
-    nbn[:] = 0
-    for i in range(M):
-        _nbh_insert(nbc, nbn, epos, i, ist[i, ICI], ist[i, IKR], nx, ny, per_y)
-
-
-@njit(cache=True, _nrt=False, error_model="numpy")
-def first_overlap(fs, ist, nbc, nbn, fpar, ipar, tol):
-    """First disk pair closer than d (1 - tol): (i, j, distance) with i < j
-    minimal (i mobile, j mobile or bed), or (-1, -1, 0)."""
-    N = ipar[I_N]
-    L = fpar[P_L]
-    H = fpar[P_H]
-    d = fpar[P_D]
-    lim = d * (1.0 - tol)
-    for i in range(N):
-        bestj = -1
-        bestr = 0.0
-        c = ist[i, ICELL]
-        for m in range(nbn[c]):
-            code = nbc[c, m]
-            j = code >> 8
-            if j > i:
-                rx = fs[i, FX] - (fs[j, FX] + (((code >> 2) & 3) - 1) * L)
-                ry = fs[i, FY] - (fs[j, FY] + ((code & 3) - 1) * H)
-                r = math.sqrt(rx * rx + ry * ry)
-                if r < lim and (bestj < 0 or j < bestj):
-                    bestj = j
-                    bestr = r
-        if bestj >= 0:
-            return i, bestj, bestr
-    return -1, -1, 0.0
-
-
-@njit(cache=True, _nrt=False, error_model="numpy")
-def min_pair_distance(fs, ist, nbc, nbn, fpar, ipar, t):
-    """Smallest centre distance at time t over all pairs with a mobile disk
-    (positions extrapolated from the delayed states), and the floor gap."""
-    N = ipar[I_N]
-    L = fpar[P_L]
-    H = fpar[P_H]
-    h = 0.5 * fpar[P_G]
-    dmin = INF
-    ymin = INF
-    for i in range(N):
-        dti = t - fs[i, FT] if ist[i, IST] == MOVING else 0.0
-        xi = fs[i, FX] + fs[i, FVX] * dti
-        yi = fs[i, FY] + (fs[i, FVY] - h * dti) * dti
-        if yi < ymin:
-            ymin = yi
-        c = ist[i, ICELL]
-        for m in range(nbn[c]):
-            code = nbc[c, m]
-            j = code >> 8
-            if j > i:
-                dtj = t - fs[j, FT] if ist[j, IST] == MOVING else 0.0
-                xj = fs[j, FX] + fs[j, FVX] * dtj + (((code >> 2) & 3) - 1) * L
-                yj = fs[j, FY] + (fs[j, FVY] - h * dtj) * dtj + ((code & 3) - 1) * H
-                r = math.sqrt((xi - xj) ** 2 + (yi - yj) ** 2)
-                if r < dmin:
-                    dmin = r
-    return dmin, ymin
-
-
+# =============================================================== first events
 @njit(cache=True, _nrt=False, error_model="numpy")
 def init_events(fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats, fstats):
     """Predict every moving disk's first event and build the calendar."""
@@ -1171,57 +645,3 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
     fstats[F_TIME] = now
     return code
 
-
-def _aligned_zeros(shape, dtype, align=64):
-    """Zeroed C-contiguous array whose data starts on a cache-line boundary, so
-    each 64-byte disk row of ``fs``/``ist`` is exactly one cache line."""
-    dtype = np.dtype(dtype)
-    nbytes = int(np.prod(shape)) * dtype.itemsize
-    buf = np.zeros(nbytes + align, dtype=np.uint8)
-    off = (-buf.ctypes.data) % align
-    return buf[off:off + nbytes].view(dtype).reshape(shape)
-
-
-def empty_arrays(M: int, N: int, P: int, ncells: int):
-    """Allocate the kernel arrays for M disks (N mobile), P calendar leaves (a
-    power of 4) and ncells cells: float state, int state, events, neighbourhood
-    arrays with 0 columns (see ``widen_nbh``), their counts, entry positions,
-    tournament tree (winner indices and keys)."""
-    fs = _aligned_zeros((M, NF), np.float64)
-    ist = _aligned_zeros((M, NI), np.int64)
-    et = _aligned_zeros((max(P, N + 1),), np.float64)  # 4-disk groups on 32-byte lines
-    et[:] = np.inf
-    ei = np.zeros((N + 1, 3), dtype=np.int64)
-    nbc = np.zeros((ncells, 0), dtype=np.int32)
-    nbn = np.zeros(ncells, dtype=np.int64)
-    epos = _aligned_zeros((M, 16), np.int16)  # slots 0..8 used (see NBH_MAX_CAP)
-    # the 4-ary tree's internal nodes, placed so that each group of four
-    # siblings 4k+1 .. 4k+4 (32 bytes) starts on a 32-byte boundary: one cache
-    # line per match
-    nodes = (P - 1) // 3
-    tree = _aligned_zeros((nodes + 3,), np.int64)[3:]
-    tk = _aligned_zeros((nodes + 3,), np.float64)[3:]
-    tk[:] = np.inf
-    return fs, ist, et, ei, nbc, nbn, epos, tree, tk
-
-
-def set_shifts(fpar: np.ndarray) -> None:
-    """Fill the shift tables of fpar from its period L and height H: a
-    neighbourhood entry with shift code (ix << 2) | iy is seen at
-    x + (ix - 1) L, y + (iy - 1) H."""
-    for code in range(16):
-        fpar[P_SHX + code] = ((code >> 2) - 1) * fpar[P_L]
-        fpar[P_SHY + code] = ((code & 3) - 1) * fpar[P_H]
-
-
-def widen_nbh(nbc: np.ndarray, need: int) -> np.ndarray:
-    """Neighbourhood arrays with room for ``need`` entries per cell plus slack
-    (a multiple of 16 int32 = whole cache lines), the entries of ``nbc`` kept."""
-    cap = max(NBH_MIN_CAP, 16 * math.ceil((need + NBH_SLACK) / 16))
-    if cap > NBH_MAX_CAP:
-        raise ValueError(f"a cell's 3 x 3 neighbourhood would list {need} disks; the engine "
-                         f"holds at most {NBH_MAX_CAP} (are the disks spread far above the "
-                         f"grid, so that many share a hashed row?).")
-    out = _aligned_zeros((nbc.shape[0], cap), np.int32)
-    out[:, : nbc.shape[1]] = nbc
-    return out

@@ -11,8 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from granular import MATERIAL_A, MATERIAL_B, Material, System, config
-from granular import _engine as E
+from granular import MATERIAL_A, MATERIAL_B, Material, System, _cells, _event_times, config
 from granular.system import _loose_positions, make_rough_bed
 
 D = config.DIAMETER
@@ -360,10 +359,10 @@ def test_neighbourhood_arrays_refuse_more_entries_than_positions_can_hold():
     """Entry positions are int16: widening past NBH_MAX_CAP is a clear error,
     not a silent wrap-around; up to the limit the entries are kept."""
     nbc = np.arange(32, dtype=np.int32).reshape(2, 16)
-    wide = E.widen_nbh(nbc, 100)
+    wide = _cells.widen_nbh(nbc, 100)
     assert wide.shape[1] >= 100 and np.array_equal(wide[:, :16], nbc)
     with pytest.raises(ValueError, match="at most 32767"):
-        E.widen_nbh(nbc, E.NBH_MAX_CAP)
+        _cells.widen_nbh(nbc, _cells.NBH_MAX_CAP)
 
 
 def test_widening_full_neighbourhood_arrays_mid_run_changes_nothing():
@@ -443,7 +442,7 @@ def test_parabola_circle_root_never_misses_grazing():
             continue
         for delta in (1e-9, -1e-9, 1e-6, -1e-6):
             d = rmin * (1 + delta)
-            t = E._t_static(r0[0], r0[1], v[0], v[1], h, d, T, 100)
+            t = _event_times._t_static(r0[0], r0[1], v[0], v[1], h, d, T, 100)
             if delta > 0:
                 assert t < T and t <= tmin + 1e-9
                 assert abs(_f(r0, v, h, d, t)) < 1e-12 * d * d + 1e-18
@@ -457,12 +456,12 @@ def test_parabola_circle_root_never_misses_grazing():
 
 def test_parabola_circle_touching_start():
     # touching and moving away: no event now, the disk falls back later
-    t = E._t_static(0.0, D, 0.0, 0.1, 0.5, D, 1.0, 100)
+    t = _event_times._t_static(0.0, D, 0.0, 0.1, 0.5, D, 1.0, 100)
     assert t == pytest.approx(0.2, rel=1e-12)
     # touching, at rest, gravity pulls it in: contact now
-    assert E._t_static(0.0, D, 0.0, 0.0, 0.5, D, 1.0, 100) == 0.0
+    assert _event_times._t_static(0.0, D, 0.0, 0.0, 0.5, D, 1.0, 100) == 0.0
     # touching from below and at rest: it falls away
-    assert E._t_static(0.0, -D, 0.0, 0.0, 0.5, D, 1.0, 100) == math.inf
+    assert _event_times._t_static(0.0, -D, 0.0, 0.0, 0.5, D, 1.0, 100) == math.inf
 
 
 # ----------------------------------------------------------------- validation
