@@ -152,6 +152,7 @@ from granular._layout import (
     S_WALL,
 )
 from granular.collision import _pair_kernel, _wall_kernel
+from granular.config import ROOT_MAX_ITER
 
 # ---- run modes / return codes ----
 MODE_ADVANCE, MODE_SETTLE = 0, 1
@@ -228,7 +229,8 @@ def _scan_neighbours(now, x, y, vx, vy, best, fs, fsf, nbc, nbn, c, fpar, gravit
                     best = t
                     bpart = j
         else:
-            t = _t_static(x - (fs[j, FX] + sx), y - (fs[j, FY] + sy), vx, vy, h, d, best, 100)
+            t = _t_static(x - (fs[j, FX] + sx), y - (fs[j, FY] + sy), vx, vy, h, d, best,
+                          ROOT_MAX_ITER)
             if t < best:
                 best = t
                 bpart = j

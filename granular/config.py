@@ -126,7 +126,10 @@ SETTLE_EVENTS_MIN = 1_000_000
 #: periodic (higher disks are hashed onto the rows modulo the grid height, which
 #: stays correct and costs only extra pair tests).
 GRID_EXTRA_ROWS = 4
-#: Newton/bisection iterations for the parabola-circle (quartic) root.
+#: Most Newton/bisection iterations for the parabola-circle (quartic) root of
+#: a disk in flight against a fixed one (ours; the bracket halves at least
+#: every other step, so 100 reach round-off). The event loop reads it as a
+#: compile-time constant; compare.jit keys the cache on its value.
 ROOT_MAX_ITER = 100
 
 INF = math.inf

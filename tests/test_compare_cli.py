@@ -8,7 +8,6 @@ import shutil
 import numpy as np
 import pandas as pd
 import pytest
-from _compare_data import detected_scan, small_run
 
 import compare
 from compare import cli
@@ -17,13 +16,10 @@ from compare.inputs import load_packings
 from compare.trajectory import read_gsd
 
 
-@pytest.fixture(scope="module")
-def data(tmp_path_factory):
-    root = tmp_path_factory.mktemp("cli")
-    gsd_a = small_run(root / "simB0", seed=1)
-    gsd_b = small_run(root / "simB1", seed=2)
-    table = detected_scan(root / "det")
-    return {"root": root, "gsd": [gsd_a, gsd_b], "table": table}
+@pytest.fixture
+def data(compare_inputs):
+    """Two small GSD runs and a detected scan, built once per session (tests/conftest.py)."""
+    return compare_inputs
 
 
 def run_cli(args, capsys):
