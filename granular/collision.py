@@ -26,9 +26,9 @@ import math
 
 import numpy as np
 
+from compare.arguments import as_real
 from compare.jit import njit
 from granular import config
-from granular.arguments import as_real
 from granular.material import Material, _restitution
 
 __all__ = ["pair_collision", "wall_collision"]

@@ -9,8 +9,6 @@ gravity g = 1 (time unit √(L/g), velocity unit √(gL), energy unit m g L).
 
 from __future__ import annotations
 
-import math
-
 from compare.config import SIM_PERIOD
 
 # --------------------------------------------------------------------------
@@ -131,5 +129,3 @@ GRID_EXTRA_ROWS = 4
 #: every other step, so 100 reach round-off). The event loop reads it as a
 #: compile-time constant; compare.jit keys the cache on its value.
 ROOT_MAX_ITER = 100
-
-INF = math.inf

@@ -69,10 +69,10 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from compare.arguments import as_real
 from granular import _cells, _distances, config
 from granular import _engine as E
 from granular import _layout as lay
-from granular.arguments import as_real
 from granular.material import Material
 from granular.rsa import random_sequential_addition
 

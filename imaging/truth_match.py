@@ -17,6 +17,8 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
+from compare.arguments import as_real
+
 __all__ = ["MatchResult", "match_centers", "score_detection"]
 
 
@@ -65,12 +67,7 @@ def match_centers(true_xy: np.ndarray, detected_xy: np.ndarray, max_distance: fl
     """
     t = np.asarray(true_xy, dtype=float).reshape(-1, 2)
     q = np.asarray(detected_xy, dtype=float).reshape(-1, 2)
-    try:
-        r = float(max_distance)
-    except (TypeError, ValueError):
-        r = math.nan
-    if not (math.isfinite(r) and r > 0):
-        raise ValueError(f"max_distance must be a positive number, got {max_distance!r}.")
+    r = as_real("max_distance", max_distance, positive=True)
     if len(t) == 0 or len(q) == 0:
         return MatchResult(np.empty((0, 2), int), len(t), len(q), 0, 0.0, 0.0, math.nan)
     dt, it = cKDTree(t).query(q, distance_upper_bound=r)  # nearest true of each detection

@@ -52,6 +52,7 @@ from tqdm.auto import tqdm
 
 from compare import config as ccfg
 from compare import stats
+from compare.arguments import as_real
 from compare.packing_record import Packing, packing_from_arrays
 from imaging.dense_packing import dense_packing
 from imaging.detect import detect_disks
@@ -101,16 +102,6 @@ class RenderedScan:
     diameter_mm: float
 
 
-def _positive(value, name: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number, got {value!r}.") from None
-    if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be a positive number, got {value!r}.")
-    return v
-
-
 def render_packing(
     packing: Packing | pd.DataFrame,
     *,
@@ -144,8 +135,8 @@ def render_packing(
     -------
     RenderedScan
     """
-    dpi = _positive(dpi, "dpi")
-    diameter_mm = _positive(diameter_mm, "diameter_mm")
+    dpi = as_real("dpi", dpi, positive=True)
+    diameter_mm = as_real("diameter_mm", diameter_mm, positive=True)
     px_per_mm = dpi / ccfg.MM_PER_INCH
     if isinstance(packing, Packing):
         if packing.kind != "sim":

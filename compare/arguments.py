@@ -1,4 +1,4 @@
-"""Validation of scalar arguments shared by the public functions of ``granular``
+"""Validation of scalar arguments shared by the public functions of every package
 (one clear sentence naming the bad value, ``ValueError``)."""
 
 from __future__ import annotations
