@@ -15,9 +15,7 @@ Public API (spec §5, §6):
   :mod:`compare.mittag_leffler`, not re-exported so the module name stays the module).
 """
 
-from compare.packing import packing_fraction
-from compare.voronoi import CellNeighbors, CellStatus, VoronoiCells, shape_factors
-from compare.zeta import ZetaDistribution, zeta_class, zeta_class_labels, zeta_distribution
+import importlib
 
 __all__ = [
     "CellNeighbors",
@@ -39,10 +37,20 @@ __all__ = [
     "zeta_distribution",
 ]
 
-# Statistics and fits pull in scipy.stats / scipy.optimize (≈ 1.3 s of import);
-# they load on first use so that `detect` and `simulate`, which only need the
-# packing fraction and the Voronoi module, start fast.
+# Every name loads its module on first use (PEP 562), so that importing a
+# light module of the shared layer (``compare.fileio``, ``compare.config``,
+# ``compare.regions``) does not load the Voronoi kernels, Numba, pandas or
+# scipy.stats; ``compare.shape_factors`` etc. work as before.
 _LAZY = {
+    "packing_fraction": "compare.packing",
+    "CellNeighbors": "compare.voronoi",
+    "CellStatus": "compare.voronoi",
+    "VoronoiCells": "compare.voronoi",
+    "shape_factors": "compare.voronoi",
+    "ZetaDistribution": "compare.zeta",
+    "zeta_class": "compare.zeta",
+    "zeta_class_labels": "compare.zeta",
+    "zeta_distribution": "compare.zeta",
     "anderson_darling": "compare.stats",
     "block_bootstrap": "compare.stats",
     "bootstrap_band": "compare.stats",
@@ -56,7 +64,9 @@ _LAZY = {
 
 def __getattr__(name: str):
     if name in _LAZY:
-        import importlib
-
         return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'compare' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

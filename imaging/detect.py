@@ -84,6 +84,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 import pandas as pd
+from PIL import Image, UnidentifiedImageError
 from scipy.spatial import cKDTree
 
 from compare.config import MM_PER_INCH
@@ -170,8 +171,6 @@ def file_dpi(path: str | os.PathLike) -> float | None:
         If the file records different x and y resolutions (non-square pixels:
         pass the dpi explicitly after resampling).
     """
-    from PIL import Image, UnidentifiedImageError
-
     try:
         with Image.open(path) as im:
             dpi = im.info.get("dpi")

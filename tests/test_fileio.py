@@ -2,6 +2,8 @@
 
 import os
 import stat
+import subprocess
+import sys
 
 import pytest
 
@@ -33,3 +35,13 @@ def test_failure_leaves_old_target_and_no_temporary(tmp_path):
         raise RuntimeError("writer crashed")
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["out.png"]
+
+
+def test_importing_the_light_shared_modules_loads_no_heavy_dependency():
+    """``compare`` loads its heavy modules on first use only (issue 12)."""
+    code = ("import sys, compare.fileio, compare.config, compare.regions, compare.provenance; "
+            "print(sorted(m for m in ('numba', 'compare.voronoi', 'scipy.stats', 'cv2') "
+            "if m in sys.modules))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=120)
+    assert res.stdout.strip() == "[]"
