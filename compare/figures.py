@@ -39,9 +39,11 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 
 from compare import config
+from compare.compaction import fit_all
 from compare.fileio import atomic_path
 from compare.packing_record import Packing
 from compare.plots import plot_voronoi_map
+from compare.stats import bootstrap_band
 from compare.zeta import zeta_class_labels, zeta_distribution
 
 __all__ = [
@@ -176,7 +178,7 @@ def voronoi_map(
     disks : bool
         Draw the disk outlines (and the bed).
     show_region : bool
-        Outline the measuring region of SPEC §5 (dashed).
+        Outline the measuring region of spec §5 (dashed).
     xlim : (float, float), optional
         Show only this x range (units of the packing), e.g. to zoom into a wide strip.
     linewidth : float
@@ -373,8 +375,6 @@ def plot_bootstrap_pzeta(
     dict
         ``centers``, ``p`` (pooled P(ζ)), ``low``, ``high`` (None without band), ``n``.
     """
-    from compare.stats import bootstrap_band
-
     edges = _plot_edges() if bins is None else np.asarray(bins, dtype=float)
     pooled = np.concatenate(configs)
     dist = zeta_distribution(pooled, bins=edges)
@@ -612,8 +612,6 @@ def figure_rho_t(
         The figure and each run's ``fit_all`` table (empty dict entries for
         runs too short to fit).
     """
-    from compare.compaction import fit_all
-
     if not isinstance(runs, Mapping) or not runs:
         raise ValueError("runs must be a non-empty mapping label -> per-tap table.")
     law_styles = {"inverse_log": ":", "stretched_exp": "--", "mittag_leffler": "-."}
