@@ -46,6 +46,7 @@ from compare import stats
 from compare.fileio import atomic_path, atomic_write_text
 from compare.packing_record import Packing
 from compare.provenance import package_version
+from compare.report_figures import make_figures
 from compare.zeta import zeta_class
 
 __all__ = [
@@ -244,101 +245,6 @@ def cell_table(packings: Sequence[Packing]) -> pd.DataFrame:
 
 
 # ---------------------------------------------------------------------------
-# Figures of the report
-# ---------------------------------------------------------------------------
-def _report_figures(packings, groups, out_dir: Path, taps, rho_runs, max_maps: int):
-    import matplotlib.pyplot as plt
-
-    from compare import figures
-
-    made: list[tuple[str, str, dict]] = []  # (stem, caption, paths)
-
-    def keep(fig, stem, caption):
-        paths = figures.save_figure(fig, out_dir, stem)
-        plt.close(fig)
-        made.append((stem, caption, paths))
-
-    # P(ζ) overlay of the groups (paper Fig. 6)
-    fig = figures.figure_zeta_overlay(
-        {f"{k}": v for k, v in groups.items()},
-        title="P(ζ); bands: 95 % bootstrap over packings")
-    keep(fig, "pzeta_overlay",
-         "P(ζ) of every group (paper Fig. 6 style): symbols for scans, lines for simulated "
-         "packings; error bars and bands are pointwise 95 % intervals of a bootstrap over "
-         "whole packings (only for groups of ≥ 2 packings).")
-    # temporal evolution when several taps were taken from the trajectories
-    sims = [p for p in packings if p.kind == "sim"]
-    if taps and len(set(taps)) > 1 and sims:
-        panels: dict[str, dict[int, list]] = {}
-        for p in sims:
-            key = f"{Path(p.source).stem}: material {p.meta.get('material', '?')}"
-            panels.setdefault(key, {}).setdefault(int(p.frame), []).append(p)
-        fig = figures.figure_temporal_evolution(panels)
-        keep(fig, "pzeta_temporal",
-             "Temporal evolution of P(ζ), one curve per tap, each tap pooled over runs "
-             "(paper Figs. 2 and 3).")
-    # paper Fig. 1: six taps of one trajectory
-    if taps and len(set(taps)) >= 6:
-        by_src: dict[str, dict[int, Packing]] = {}
-        for p in sims:
-            by_src.setdefault(p.source, {})[int(p.frame)] = p
-        for src, by_tap in list(by_src.items())[:2]:
-            six = sorted(by_tap)[:6]
-            if len(six) < 6:
-                continue
-            p0 = by_tap[six[0]]
-            fig = figures.figure_fig1(by_tap, six, suptitle=f"{Path(src).stem}: material "
-                                      f"{p0.meta.get('material', '?')}, "
-                                      f"{p0.meta.get('protocol', '')}")
-            stem = "fig1_" + "".join(c if c.isalnum() else "_" for c in Path(src).stem)
-            keep(fig, stem, f"Voronoi maps of {Path(src).name} at taps "
-                 f"{', '.join(map(str, six))} (paper Fig. 1 style).")
-    # ρ(t) of the trajectories
-    if rho_runs:
-        fig, fits = figures.figure_rho_t(rho_runs, title="compaction ρ(t)")
-        keep(fig, "rho_t", "ρ(t) of the simulated runs on a logarithmic tap axis, with "
-             "the compaction-law fits (inverse-log, stretched exponential, Mittag-Leffler; "
-             "legend: ΔAIC).")
-    else:
-        fits = {}
-    # detection check: a crop of each scan (its image named in the sidecar)
-    for p in [q for q in packings if q.kind == "exp"][:max_maps]:
-        img_path = p.meta.get("scan")
-        if not img_path or not Path(img_path).is_file():
-            continue
-        try:
-            import cv2
-
-            image = cv2.imread(str(img_path), cv2.IMREAD_GRAYSCALE)
-            table = pd.read_csv(p.source)
-        except Exception:  # an unreadable image only costs the check figure
-            continue
-        size = p.meta.get("image_size") or {}
-        if image is None or (size and (image.shape[1], image.shape[0]) != (
-                size.get("width_px"), size.get("height_px"))):
-            continue  # unreadable, or not the image the table was detected in
-        fig = figures.figure_detection_overlay(image, table,
-                                               title=f"{p.label}: detection check")
-        stem = "detection_" + "".join(c if c.isalnum() else "_" for c in p.label)[:60]
-        keep(fig, stem, f"Detection check of {p.label}: a crop of the scan "
-             f"({Path(img_path).name}) with the detected circles (green; orange: cut by the "
-             "border, not used).")
-    # Voronoi maps: every scan, the first packing of each simulated group
-    shown = 0
-    for key, group in groups.items():
-        chosen = group if key == "experiment" else group[:1]
-        for p in chosen:
-            if shown >= max_maps:
-                break
-            fig = figures.figure_voronoi_map(p)
-            stem = "map_" + "".join(c if c.isalnum() else "_" for c in p.label)[:60]
-            keep(fig, stem, f"Voronoi map of {p.label} ({key}); cells coloured by paper "
-                 "Table 1 class, excluded cells grey and hatched, measuring region dashed.")
-            shown += 1
-    return made, fits
-
-
-# ---------------------------------------------------------------------------
 # HTML
 # ---------------------------------------------------------------------------
 _CSS = """
@@ -502,8 +408,8 @@ def build_report(
 
     fig_list, fits = ([], {})
     if figures:
-        fig_list, fits = _report_figures(packings, groups, out / "figures", taps, rho_runs,
-                                         max_maps)
+        fig_list, fits = make_figures(packings, groups, out / "figures", taps, rho_runs,
+                                      max_maps)
 
     fractions = {k: _class_fractions(np.concatenate([p.zeta for p in v]))
                  for k, v in groups.items()}
