@@ -29,7 +29,6 @@ All outputs are written atomically (``compare.fileio``).
 from __future__ import annotations
 
 import base64
-import datetime as _dt
 import html
 import json
 import math
@@ -39,15 +38,20 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from compare import config as ccfg
-from compare import stats
 from compare.fileio import atomic_path, atomic_write_text
 from compare.packing_record import Packing
 from compare.provenance import package_version
 from compare.report_figures import make_figures
-from compare.zeta import zeta_class
+from compare.report_summary import (
+    POOLED_CAVEAT,
+    cell_table,
+    compare_groups,
+    group_comparisons,
+    group_packings,
+    summarize,
+)
 
 __all__ = [
     "POOLED_CAVEAT",
@@ -58,44 +62,9 @@ __all__ = [
     "group_packings",
 ]
 
-#: The caveat printed next to every pooled-cell p-value (SPEC §7, compare.stats).
-POOLED_CAVEAT = (
-    "The KS and Anderson–Darling p-values treat every Voronoi cell as an independent draw. "
-    "They are not: neighbouring cells share edges, ζ is organised in ordered domains "
-    "several cells wide, and whatever distinguishes one packing from another (its density, "
-    "its history, the detector) shifts all of its cells at once. The effective sample size "
-    "is therefore closer to the number of packings than to the number of cells, and these "
-    "p-values are far too small: two packings prepared in the same way routinely come out "
-    "“significantly different”. Judge agreement by the configuration-level test (its unit "
-    "is one packing) and by the effect size W₁ (in ζ units; the class widths of paper "
-    "Table 1 are 0.005–0.09)."
-)
-
-
 # ---------------------------------------------------------------------------
-# Groups and comparisons
+# HTML formatting
 # ---------------------------------------------------------------------------
-def group_packings(packings: Sequence[Packing]) -> dict[str, list[Packing]]:
-    """Group packings: ``"experiment"`` (all scans), ``"simulation <material>"``.
-
-    Returns
-    -------
-    dict label -> list of Packing
-        In the order of first appearance.
-    """
-    groups: dict[str, list[Packing]] = {}
-    for p in packings:
-        if not isinstance(p, Packing):
-            raise ValueError(f"expected compare.packing_record.Packing, got {type(p).__name__}.")
-        if p.kind == "exp":
-            key = "experiment"
-        else:
-            mat = p.meta.get("material") or ""
-            key = f"simulation {mat}".strip()
-        groups.setdefault(key, []).append(p)
-    return groups
-
-
 def _fmt_p(p: float | None) -> str:
     """p-values to 3 significant digits (the report's and the tests' format)."""
     if p is None or (isinstance(p, float) and math.isnan(p)):
@@ -107,141 +76,6 @@ def _fmt(x: float | None, nd: int = 4) -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "–"
     return f"{x:.{nd}f}"
-
-
-def compare_groups(
-    a: Sequence[Packing],
-    b: Sequence[Packing],
-    *,
-    label_a: str = "a",
-    label_b: str = "b",
-    seed: int = ccfg.REPORT_SEED,
-    n_permutations: int = ccfg.N_PERMUTATIONS,
-    n_ad_resamples: int = ccfg.N_AD_RESAMPLES,
-) -> dict:
-    """Every statistic of the report for group ``a`` against group ``b``.
-
-    Parameters
-    ----------
-    a, b : sequence of Packing
-        The two groups (e.g. the scans and the simulated packings of one material).
-    label_a, label_b : str
-        Group names.
-    seed : int
-        Seed of all resampling.
-    n_permutations, n_ad_resamples : int
-        Random labelings of the configuration-level test (when not exact) and
-        cell permutations of the Anderson-Darling test.
-
-    Returns
-    -------
-    dict
-        ``a``, ``b``, ``configs_a``, ``configs_b``, ``cells_a``, ``cells_b``,
-        ``mean_zeta_a``, ``mean_zeta_b``, ``ks`` / ``ad`` / ``wasserstein``
-        (pooled, ``compare.stats`` result dicts), ``permutation_ks`` and
-        ``permutation_wasserstein`` (or None with < 2 packings in a group,
-        ``permutation_note`` says why), ``block_bootstrap`` (list, one per
-        single-packing side, or empty).
-    """
-    a, b = list(a), list(b)
-    if not a or not b:
-        raise ValueError("both groups need at least one packing.")
-    za = [p.zeta for p in a]
-    zb = [p.zeta for p in b]
-    res: dict = {
-        "a": label_a, "b": label_b,
-        "configs_a": len(a), "configs_b": len(b),
-        "cells_a": int(sum(z.size for z in za)), "cells_b": int(sum(z.size for z in zb)),
-        "mean_zeta_a": float(np.mean(np.concatenate(za))),
-        "mean_zeta_b": float(np.mean(np.concatenate(zb))),
-        "rho_a": [float(p.rho) for p in a], "rho_b": [float(p.rho) for p in b],
-    }
-    res["ks"] = stats.ks_test(za, zb).as_dict()
-    try:
-        res["ad"] = stats.anderson_darling(za, zb, n_resamples=n_ad_resamples,
-                                           seed=seed).as_dict()
-    except ValueError as exc:
-        res["ad"] = {"statistic": math.nan, "pvalue": math.nan, "note": str(exc)}
-    res["wasserstein"] = stats.wasserstein(za, zb).as_dict()
-    res["permutation_ks"] = res["permutation_wasserstein"] = None
-    if len(a) >= 2 and len(b) >= 2:
-        for name in ("ks", "wasserstein"):
-            r = stats.permutation_test_configurations(za, zb, statistic=name,
-                                                      n_permutations=n_permutations, seed=seed)
-            res[f"permutation_{name}"] = r.as_dict()
-        res["permutation_note"] = ""
-    else:
-        res["permutation_note"] = (
-            f"needs at least 2 packings per group ({len(a)} and {len(b)} given); "
-            "see the block bootstrap below"
-        )
-    res["block_bootstrap"] = []
-    for single, other, lab_s, lab_o in ((a, b, label_a, label_b), (b, a, label_b, label_a)):
-        if len(single) != 1:
-            continue
-        res["block_bootstrap"].append(_single_packing_check(single[0], other, lab_s, lab_o,
-                                                            seed))
-    return res
-
-
-def _single_packing_check(p: Packing, others: list[Packing], lab_p: str, lab_o: str,
-                          seed: int) -> dict:
-    """Block-bootstrap interval of W₁(p, pooled others) and the others' own W₁ spread."""
-    ref = [o.zeta for o in others]
-    out = {"packing": p.label, "group": lab_p, "reference": lab_o, "block_size": None,
-           "w1": math.nan, "ci_low": math.nan, "ci_high": math.nan, "n_blocks": 0,
-           "reference_w1": [], "note": ""}
-    cells = p.cells
-    keep = cells.valid
-    pts = p.centers[keep]
-    # tile the area that holds valid cells: the bounding box of their centres
-    x0, x1 = float(pts[:, 0].min()), float(pts[:, 0].max())
-    y0, y1 = float(pts[:, 1].min()), float(pts[:, 1].max())
-    region = (x0, x1, y0, y1)
-    # blocks of BLOCK_SIZE_D diameters, smaller for a small scan so that at
-    # least 2 x 2 blocks exist (the interval is then rough: see the note)
-    bs = min(ccfg.BLOCK_SIZE_D * p.diameter, 0.5 * min(x1 - x0, y1 - y0))
-    out["block_size"] = bs
-    out["block_size_d"] = bs / p.diameter
-    out["unit"] = p.unit
-    try:
-        r = stats.block_bootstrap_distance(pts, cells.zeta[keep], ref, bs,
-                                           metric="wasserstein", seed=seed, region=region)
-        out.update(w1=r.statistic, ci_low=r.ci_low, ci_high=r.ci_high, n_blocks=r.n_blocks)
-        if r.n_blocks < 16:
-            out["note"] = (f"only {r.n_blocks} blocks of {bs / p.diameter:.1f} d: a rough "
-                           "interval (a larger scan gives a better one)")
-    except ValueError as exc:
-        out["note"] = str(exc)
-        out["w1"] = stats.wasserstein(p.zeta, ref).statistic
-    if len(ref) >= 2:
-        out["reference_w1"] = [
-            float(stats.wasserstein(ref[i], [ref[j] for j in range(len(ref)) if j != i])
-                  .statistic) for i in range(len(ref))]
-    return out
-
-
-def _class_fractions(z: np.ndarray) -> list[float]:
-    cls = zeta_class(z)
-    counts = np.bincount(cls, minlength=9)[1:]
-    return (counts / max(int(counts.sum()), 1)).tolist()
-
-
-# ---------------------------------------------------------------------------
-# Cell table (CSV)
-# ---------------------------------------------------------------------------
-def cell_table(packings: Sequence[Packing]) -> pd.DataFrame:
-    """ζ per cell of every packing: one row per disk.
-
-    Columns ``source, label, kind, frame, cell, x, y, unit, area, perimeter,
-    n_sides, zeta, zeta_class, valid`` (see `Packing.cell_table`): ``frame``
-    is the tap of a simulated packing (empty for scans), ``cell`` the disk's
-    index in the packing, lengths in ``unit``, ζ NaN and class 0 for excluded
-    cells.
-    """
-    if not packings:
-        raise ValueError("no packings to tabulate.")
-    return pd.concat([p.cell_table() for p in packings], ignore_index=True)
 
 
 # ---------------------------------------------------------------------------
@@ -383,21 +217,8 @@ def build_report(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     groups = group_packings(packings)
-    exp = groups.get("experiment")
-    sim_keys = [k for k in groups if k != "experiment"]
-    comps: list[dict] = []
-    if exp:
-        for k in sim_keys:
-            comps.append(compare_groups(exp, groups[k], label_a="experiment", label_b=k,
-                                        seed=seed, n_permutations=n_permutations,
-                                        n_ad_resamples=n_ad_resamples))
-    else:
-        for i in range(len(sim_keys)):
-            for j in range(i + 1, len(sim_keys)):
-                comps.append(compare_groups(groups[sim_keys[i]], groups[sim_keys[j]],
-                                            label_a=sim_keys[i], label_b=sim_keys[j],
-                                            seed=seed, n_permutations=n_permutations,
-                                            n_ad_resamples=n_ad_resamples))
+    comps = group_comparisons(groups, seed=seed, n_permutations=n_permutations,
+                              n_ad_resamples=n_ad_resamples)
 
     cells = cell_table(packings)
     cells_path = out / "zeta_cells.csv"
@@ -411,27 +232,9 @@ def build_report(
         fig_list, fits = make_figures(packings, groups, out / "figures", taps, rho_runs,
                                       max_maps)
 
-    fractions = {k: _class_fractions(np.concatenate([p.zeta for p in v]))
-                 for k, v in groups.items()}
-    summary = {
-        "title": title,
-        "version": package_version(),
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "command": command,
-        "seed": seed,
-        "packings": [p.summary() for p in packings],
-        "groups": {k: [p.label for p in v] for k, v in groups.items()},
-        "class_fractions": fractions,
-        "comparisons": comps,
-        "compaction_fits": {k: _fit_rows(v) for k, v in fits.items()},
-        "caveat": POOLED_CAVEAT,
-        "cells_csv": {
-            "file": "zeta_cells.csv",
-            "columns": "source, label, kind, frame (tap), cell (disk index), x, y, unit, area "
-                       "(unit^2), perimeter (unit), n_sides, zeta = C^2/(4 pi S), zeta_class "
-                       "(1..8 = G1..G8, 0 excluded), valid",
-        },
-    }
+    summary = summarize(packings, groups, comps, fits, title=title, command=command,
+                        seed=seed)
+    fractions = summary["class_fractions"]
     json_path = atomic_write_text(out / "report.json",
                                   json.dumps(_finite(summary), indent=1, default=_json_default,
                                              allow_nan=False))
@@ -519,26 +322,6 @@ def build_report(
     html_path = atomic_write_text(out / "report.html", "\n".join(parts))
     return Report(html=html_path, json=json_path, cells_csv=cells_path,
                   figures={s: p for s, _, p in fig_list}, summary=summary)
-
-
-def _fit_rows(table: pd.DataFrame) -> list[dict]:
-    rows = []
-    if table is None or len(table) == 0:
-        return rows
-    for law, r in table.iterrows():
-        if not r.get("success", False):
-            continue
-        shape = next((f"{k} = {r[k]:.3g} ± {r[k + '_err']:.2g}" for k in ("B", "beta", "alpha")
-                      if k in r and np.isfinite(r[k])), "")
-        rows.append({"law": law,
-                     "rho_inf": f"{r['rho_inf']:.4f} ± {r['rho_inf_err']:.2g}",
-                     "delta_rho": f"{r['delta_rho']:.4f} ± {r['delta_rho_err']:.2g}",
-                     "tau": f"{r['tau']:.3g} ± {r['tau_err']:.2g}",
-                     "shape": shape, "delta_aic": f"{r['delta_aic']:.2f}",
-                     "weight": f"{r['akaike_weight']:.3f}",
-                     "note": ("ρ∞ above close packing π/(2√3): the run is too short to fix "
-                              "the asymptote" if r["rho_inf"] > ccfg.HEX_CLOSE_PACKING else "")})
-    return rows
 
 
 def _finite(o):

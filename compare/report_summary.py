@@ -1,0 +1,440 @@
+"""The numbers of the comparison report: groups, statistics, tables -- no files, no HTML.
+
+What :func:`compare.report.build_report` computes before it draws or writes
+anything:
+
+- :func:`group_packings`: all scans in one group, the simulated packings per material;
+- :func:`compare_groups`: every statistic of one pair of groups, with the
+  single-packing check of a one-packing group (spatial block bootstrap);
+- :func:`group_comparisons`: which pairs are compared (the scans against each
+  simulated group, or without scans every pair of simulated groups);
+- :func:`cell_table`: ζ per cell of every packing (the ``zeta_cells.csv`` table);
+- :func:`packing_rows`, :func:`class_fractions`, :func:`fit_rows`: the rows
+  of the report's tables;
+- :func:`summarize`: all of it in one JSON-friendly dict, the content of
+  ``report.json`` (:data:`POOLED_CAVEAT` included).
+
+Statistics per comparison (``compare.stats``, spec §7)
+-------------------------------------------------------
+* pooled cells: two-sample KS (statistic D, p-value), k-sample
+  Anderson-Darling (cell-permutation p-value), Wasserstein W₁ (effect size,
+  ζ units);
+* configuration level: the permutation test over whole packings (KS and W₁
+  statistics), when both groups hold ≥ 2 packings; for a single scan the
+  spatial block bootstrap interval of W₁ (scan vs the pooled simulated
+  packings), next to the W₁ of each simulated packing against the others
+  (what one configuration of the simulated ensemble scores).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from compare import config as ccfg
+from compare import stats
+from compare.packing_record import Packing
+from compare.provenance import package_version
+from compare.zeta import zeta_class
+
+__all__ = [
+    "POOLED_CAVEAT",
+    "cell_table",
+    "class_fractions",
+    "compare_groups",
+    "fit_rows",
+    "group_comparisons",
+    "group_packings",
+    "packing_rows",
+    "summarize",
+]
+
+#: The caveat printed next to every pooled-cell p-value (spec §7, compare.stats).
+POOLED_CAVEAT = (
+    "The KS and Anderson–Darling p-values treat every Voronoi cell as an independent draw. "
+    "They are not: neighbouring cells share edges, ζ is organised in ordered domains "
+    "several cells wide, and whatever distinguishes one packing from another (its density, "
+    "its history, the detector) shifts all of its cells at once. The effective sample size "
+    "is therefore closer to the number of packings than to the number of cells, and these "
+    "p-values are far too small: two packings prepared in the same way routinely come out "
+    "“significantly different”. Judge agreement by the configuration-level test (its unit "
+    "is one packing) and by the effect size W₁ (in ζ units; the class widths of paper "
+    "Table 1 are 0.005–0.09)."
+)
+
+
+# ---------------------------------------------------------------------------
+# Groups and comparisons
+# ---------------------------------------------------------------------------
+def group_packings(packings: Sequence[Packing]) -> dict[str, list[Packing]]:
+    """Group packings: ``"experiment"`` (all scans), ``"simulation <material>"``.
+
+    Parameters
+    ----------
+    packings : sequence of Packing
+        Scans and/or simulated packings.
+
+    Returns
+    -------
+    dict label -> list of Packing
+        In the order of first appearance.
+
+    Raises
+    ------
+    ValueError
+        If an item is not a `compare.packing_record.Packing`.
+    """
+    groups: dict[str, list[Packing]] = {}
+    for p in packings:
+        if not isinstance(p, Packing):
+            raise ValueError(f"expected compare.packing_record.Packing, got {type(p).__name__}.")
+        if p.kind == "exp":
+            key = "experiment"
+        else:
+            mat = p.meta.get("material") or ""
+            key = f"simulation {mat}".strip()
+        groups.setdefault(key, []).append(p)
+    return groups
+
+
+def compare_groups(
+    a: Sequence[Packing],
+    b: Sequence[Packing],
+    *,
+    label_a: str = "a",
+    label_b: str = "b",
+    seed: int = ccfg.REPORT_SEED,
+    n_permutations: int = ccfg.N_PERMUTATIONS,
+    n_ad_resamples: int = ccfg.N_AD_RESAMPLES,
+) -> dict:
+    """Every statistic of the report for group ``a`` against group ``b``.
+
+    Parameters
+    ----------
+    a, b : sequence of Packing
+        The two groups (e.g. the scans and the simulated packings of one material).
+    label_a, label_b : str
+        Group names.
+    seed : int
+        Seed of all resampling.
+    n_permutations, n_ad_resamples : int
+        Random labelings of the configuration-level test (when not exact) and
+        cell permutations of the Anderson-Darling test.
+
+    Returns
+    -------
+    dict
+        ``a``, ``b``, ``configs_a``, ``configs_b``, ``cells_a``, ``cells_b``,
+        ``mean_zeta_a``, ``mean_zeta_b`` (ζ dimensionless), ``rho_a``, ``rho_b``
+        (ρ of each packing), ``ks`` / ``ad`` / ``wasserstein`` (pooled,
+        ``compare.stats`` result dicts; W₁ in ζ units), ``permutation_ks`` and
+        ``permutation_wasserstein`` (or None with < 2 packings in a group,
+        ``permutation_note`` says why), ``block_bootstrap`` (list, one per
+        single-packing side, or empty).
+    """
+    a, b = list(a), list(b)
+    if not a or not b:
+        raise ValueError("both groups need at least one packing.")
+    za = [p.zeta for p in a]
+    zb = [p.zeta for p in b]
+    res: dict = {
+        "a": label_a, "b": label_b,
+        "configs_a": len(a), "configs_b": len(b),
+        "cells_a": int(sum(z.size for z in za)), "cells_b": int(sum(z.size for z in zb)),
+        "mean_zeta_a": float(np.mean(np.concatenate(za))),
+        "mean_zeta_b": float(np.mean(np.concatenate(zb))),
+        "rho_a": [float(p.rho) for p in a], "rho_b": [float(p.rho) for p in b],
+    }
+    res["ks"] = stats.ks_test(za, zb).as_dict()
+    try:
+        res["ad"] = stats.anderson_darling(za, zb, n_resamples=n_ad_resamples,
+                                           seed=seed).as_dict()
+    except ValueError as exc:
+        res["ad"] = {"statistic": math.nan, "pvalue": math.nan, "note": str(exc)}
+    res["wasserstein"] = stats.wasserstein(za, zb).as_dict()
+    res["permutation_ks"] = res["permutation_wasserstein"] = None
+    if len(a) >= 2 and len(b) >= 2:
+        for name in ("ks", "wasserstein"):
+            r = stats.permutation_test_configurations(za, zb, statistic=name,
+                                                      n_permutations=n_permutations, seed=seed)
+            res[f"permutation_{name}"] = r.as_dict()
+        res["permutation_note"] = ""
+    else:
+        res["permutation_note"] = (
+            f"needs at least 2 packings per group ({len(a)} and {len(b)} given); "
+            "see the block bootstrap below"
+        )
+    res["block_bootstrap"] = []
+    for single, other, lab_s, lab_o in ((a, b, label_a, label_b), (b, a, label_b, label_a)):
+        if len(single) != 1:
+            continue
+        res["block_bootstrap"].append(_single_packing_check(single[0], other, lab_s, lab_o,
+                                                            seed))
+    return res
+
+
+def _single_packing_check(p: Packing, others: list[Packing], lab_p: str, lab_o: str,
+                          seed: int) -> dict:
+    """Block-bootstrap interval of W₁(p, pooled others) and the others' own W₁ spread.
+
+    Parameters
+    ----------
+    p : Packing
+        The single packing of its group.
+    others : list of Packing
+        The other group, pooled as the fixed reference.
+    lab_p, lab_o : str
+        Names of the two groups.
+    seed : int
+        Seed of the bootstrap.
+
+    Returns
+    -------
+    dict
+        ``packing``, ``group``, ``reference``, ``block_size`` (in ``unit``),
+        ``block_size_d`` (in disk diameters), ``unit``, ``w1``, ``ci_low``,
+        ``ci_high`` (W₁ and its 95 % interval, ζ units), ``n_blocks``,
+        ``reference_w1`` (W₁ of each member of ``others`` against the rest,
+        empty with one member) and ``note`` (why the interval is rough or missing).
+    """
+    ref = [o.zeta for o in others]
+    out = {"packing": p.label, "group": lab_p, "reference": lab_o, "block_size": None,
+           "w1": math.nan, "ci_low": math.nan, "ci_high": math.nan, "n_blocks": 0,
+           "reference_w1": [], "note": ""}
+    cells = p.cells
+    keep = cells.valid
+    pts = p.centers[keep]
+    # tile the area that holds valid cells: the bounding box of their centres
+    x0, x1 = float(pts[:, 0].min()), float(pts[:, 0].max())
+    y0, y1 = float(pts[:, 1].min()), float(pts[:, 1].max())
+    region = (x0, x1, y0, y1)
+    # blocks of BLOCK_SIZE_D diameters, smaller for a small scan so that at
+    # least 2 x 2 blocks exist (the interval is then rough: see the note)
+    bs = min(ccfg.BLOCK_SIZE_D * p.diameter, 0.5 * min(x1 - x0, y1 - y0))
+    out["block_size"] = bs
+    out["block_size_d"] = bs / p.diameter
+    out["unit"] = p.unit
+    try:
+        r = stats.block_bootstrap_distance(pts, cells.zeta[keep], ref, bs,
+                                           metric="wasserstein", seed=seed, region=region)
+        out.update(w1=r.statistic, ci_low=r.ci_low, ci_high=r.ci_high, n_blocks=r.n_blocks)
+        if r.n_blocks < 16:
+            out["note"] = (f"only {r.n_blocks} blocks of {bs / p.diameter:.1f} d: a rough "
+                           "interval (a larger scan gives a better one)")
+    except ValueError as exc:
+        out["note"] = str(exc)
+        out["w1"] = stats.wasserstein(p.zeta, ref).statistic
+    if len(ref) >= 2:
+        out["reference_w1"] = [
+            float(stats.wasserstein(ref[i], [ref[j] for j in range(len(ref)) if j != i])
+                  .statistic) for i in range(len(ref))]
+    return out
+
+
+def group_comparisons(
+    groups: Mapping[str, list[Packing]],
+    *,
+    seed: int = ccfg.REPORT_SEED,
+    n_permutations: int = ccfg.N_PERMUTATIONS,
+    n_ad_resamples: int = ccfg.N_AD_RESAMPLES,
+) -> list[dict]:
+    """The comparisons of the report: the scans against each simulated group.
+
+    Without scans, every pair of simulated groups (in group order); with one
+    group and no scans, nothing.
+
+    Parameters
+    ----------
+    groups : mapping str -> list of Packing
+        The groups of :func:`group_packings`.
+    seed, n_permutations, n_ad_resamples
+        Resampling (see :func:`compare_groups`).
+
+    Returns
+    -------
+    list of dict
+        One :func:`compare_groups` result per pair.
+    """
+    exp = groups.get("experiment")
+    sim_keys = [k for k in groups if k != "experiment"]
+    comps: list[dict] = []
+    if exp:
+        for k in sim_keys:
+            comps.append(compare_groups(exp, groups[k], label_a="experiment", label_b=k,
+                                        seed=seed, n_permutations=n_permutations,
+                                        n_ad_resamples=n_ad_resamples))
+    else:
+        for i in range(len(sim_keys)):
+            for j in range(i + 1, len(sim_keys)):
+                comps.append(compare_groups(groups[sim_keys[i]], groups[sim_keys[j]],
+                                            label_a=sim_keys[i], label_b=sim_keys[j],
+                                            seed=seed, n_permutations=n_permutations,
+                                            n_ad_resamples=n_ad_resamples))
+    return comps
+
+
+# ---------------------------------------------------------------------------
+# Tables
+# ---------------------------------------------------------------------------
+def class_fractions(z: np.ndarray) -> list[float]:
+    """Fraction of the cells in each class of paper Table 1.
+
+    Parameters
+    ----------
+    z : ndarray, shape (n,)
+        ζ of the valid cells (dimensionless).
+
+    Returns
+    -------
+    list of 8 float
+        Fractions of G1..G8; they add up to 1 (all 0 for no cell).
+    """
+    cls = zeta_class(z)
+    counts = np.bincount(cls, minlength=9)[1:]
+    return (counts / max(int(counts.sum()), 1)).tolist()
+
+
+def cell_table(packings: Sequence[Packing]) -> pd.DataFrame:
+    """ζ per cell of every packing: one row per disk.
+
+    Columns ``source, label, kind, frame, cell, x, y, unit, area, perimeter,
+    n_sides, zeta, zeta_class, valid`` (see `Packing.cell_table`): ``frame``
+    is the tap of a simulated packing (empty for scans), ``cell`` the disk's
+    index in the packing, lengths in ``unit``, ζ NaN and class 0 for excluded
+    cells.
+    """
+    if not packings:
+        raise ValueError("no packings to tabulate.")
+    return pd.concat([p.cell_table() for p in packings], ignore_index=True)
+
+
+def packing_rows(packings: Sequence[Packing]) -> list[dict]:
+    """One row of the report's table of packings per packing.
+
+    Parameters
+    ----------
+    packings : sequence of Packing
+
+    Returns
+    -------
+    list of dict
+        ``label``, ``kind``, ``file`` (name of the source file), ``frame``
+        (tap, None for a scan), ``material`` ("" for a scan), ``protocol``,
+        ``rho`` (dimensionless), ``n_disks``, ``n_valid``, ``mean_zeta``
+        (over the valid cells), ``diameter`` (in ``unit``), ``unit``.
+    """
+    return [{"label": p.label, "kind": p.kind, "file": Path(p.source).name, "frame": p.frame,
+             "material": p.meta.get("material", "") if p.kind == "sim" else "",
+             "protocol": p.meta.get("protocol", ""), "rho": float(p.rho),
+             "n_disks": p.n_disks, "n_valid": p.n_valid,
+             "mean_zeta": float(np.mean(p.zeta)), "diameter": float(p.diameter),
+             "unit": p.unit} for p in packings]
+
+
+def fit_rows(table: pd.DataFrame | None) -> list[dict]:
+    """The successful laws of one ``compare.compaction.fit_all`` table, as text.
+
+    Parameters
+    ----------
+    table : DataFrame or None
+        ``fit_all`` result of one run (index: law), or None / empty.
+
+    Returns
+    -------
+    list of dict
+        Per successful law: ``law``, ``rho_inf``, ``delta_rho``, ``tau`` (in
+        taps), ``shape`` (B, β or α), each "value ± error"; ``delta_aic``,
+        ``weight`` (Akaike weight) and ``note`` (ρ∞ above hexagonal close packing).
+    """
+    rows = []
+    if table is None or len(table) == 0:
+        return rows
+    for law, r in table.iterrows():
+        if not r.get("success", False):
+            continue
+        shape = next((f"{k} = {r[k]:.3g} ± {r[k + '_err']:.2g}" for k in ("B", "beta", "alpha")
+                      if k in r and np.isfinite(r[k])), "")
+        rows.append({"law": law,
+                     "rho_inf": f"{r['rho_inf']:.4f} ± {r['rho_inf_err']:.2g}",
+                     "delta_rho": f"{r['delta_rho']:.4f} ± {r['delta_rho_err']:.2g}",
+                     "tau": f"{r['tau']:.3g} ± {r['tau_err']:.2g}",
+                     "shape": shape, "delta_aic": f"{r['delta_aic']:.2f}",
+                     "weight": f"{r['akaike_weight']:.3f}",
+                     "note": ("ρ∞ above close packing π/(2√3): the run is too short to fix "
+                              "the asymptote" if r["rho_inf"] > ccfg.HEX_CLOSE_PACKING else "")})
+    return rows
+
+
+# ---------------------------------------------------------------------------
+# The summary (report.json)
+# ---------------------------------------------------------------------------
+def summarize(
+    packings: Sequence[Packing],
+    groups: Mapping[str, list[Packing]],
+    comparisons: list[dict],
+    fits: Mapping[str, pd.DataFrame],
+    *,
+    title: str,
+    command: str | None,
+    seed: int,
+    created: str | None = None,
+) -> dict:
+    """Every number of the report in one dict (the content of ``report.json``).
+
+    Parameters
+    ----------
+    packings : sequence of Packing
+        Every packing of the report.
+    groups : mapping str -> list of Packing
+        Their groups (:func:`group_packings`).
+    comparisons : list of dict
+        :func:`group_comparisons` of the groups.
+    fits : mapping label -> DataFrame
+        Compaction-law fits of the ρ(t) runs (``compare.report_figures.make_figures``),
+        possibly empty.
+    title : str
+        Report title.
+    command : str or None
+        Command line that produced the report.
+    seed : int
+        Seed of all resampling.
+    created : str, optional
+        Time stamp (ISO 8601); default: now, UTC, to the second.
+
+    Returns
+    -------
+    dict
+        ``title, version, created, command, seed, packings`` (``Packing.summary``
+        of each), ``groups`` (labels), ``class_fractions`` (group -> 8 fractions),
+        ``comparisons``, ``compaction_fits`` (run -> :func:`fit_rows`),
+        ``caveat`` (:data:`POOLED_CAVEAT`), ``cells_csv`` (file name and columns).
+        Plain Python values; NaN where a statistic is undefined.
+    """
+    if created is None:
+        created = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    fractions = {k: class_fractions(np.concatenate([p.zeta for p in v]))
+                 for k, v in groups.items()}
+    return {
+        "title": title,
+        "version": package_version(),
+        "created": created,
+        "command": command,
+        "seed": seed,
+        "packings": [p.summary() for p in packings],
+        "groups": {k: [p.label for p in v] for k, v in groups.items()},
+        "class_fractions": fractions,
+        "comparisons": comparisons,
+        "compaction_fits": {k: fit_rows(v) for k, v in fits.items()},
+        "caveat": POOLED_CAVEAT,
+        "cells_csv": {
+            "file": "zeta_cells.csv",
+            "columns": "source, label, kind, frame (tap), cell (disk index), x, y, unit, area "
+                       "(unit^2), perimeter (unit), n_sides, zeta = C^2/(4 pi S), zeta_class "
+                       "(1..8 = G1..G8, 0 excluded), valid",
+        },
+    }
