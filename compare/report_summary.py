@@ -302,11 +302,19 @@ def class_fractions(z: np.ndarray) -> list[float]:
 def cell_table(packings: Sequence[Packing]) -> pd.DataFrame:
     """ζ per cell of every packing: one row per disk.
 
-    Columns ``source, label, kind, frame, cell, x, y, unit, area, perimeter,
-    n_sides, zeta, zeta_class, valid`` (see `Packing.cell_table`): ``frame``
-    is the tap of a simulated packing (empty for scans), ``cell`` the disk's
-    index in the packing, lengths in ``unit``, ζ NaN and class 0 for excluded
-    cells.
+    Parameters
+    ----------
+    packings : sequence of Packing
+        At least one.
+
+    Returns
+    -------
+    DataFrame, shape (total disks, 14)
+        Columns ``source, label, kind, frame, cell, x, y, unit, area, perimeter,
+        n_sides, zeta, zeta_class, valid`` (see `Packing.cell_table`): ``frame``
+        is the tap of a simulated packing (empty for scans), ``cell`` the disk's
+        index in the packing, lengths in ``unit`` (area in unit²), ζ NaN and
+        class 0 for excluded cells.
     """
     if not packings:
         raise ValueError("no packings to tabulate.")
@@ -319,6 +327,7 @@ def packing_rows(packings: Sequence[Packing]) -> list[dict]:
     Parameters
     ----------
     packings : sequence of Packing
+        In the order of the table.
 
     Returns
     -------
