@@ -44,9 +44,9 @@ figure img{max-width:100%;border:1px solid #eee}figcaption{font-size:.9em;color:
 #: Above the table of packings: what ρ is and which cells are excluded.
 PACKINGS_TEXT = (
     "ρ is the exact area fraction of the disks in the measuring region "
-    "(SPEC §5). Valid cells carry a ζ; excluded are, for scans, the cells of "
+    "(spec §5). Valid cells carry a ζ; excluded are, for scans, the cells of "
     "disks within 2 d of the measuring region's edge, for simulated packings "
-    "those touching the free surface or the bed (SPEC §6)."
+    "those touching the free surface or the bed (spec §6)."
 )
 
 #: Above the table of comparisons: what each statistic is.
