@@ -67,8 +67,10 @@ def kpkg(tmp_path):
 
 
 def _run(tmp: Path) -> dict:
+    # no .pyc: Python checks a .pyc against the source's size and mtime in whole
+    # seconds, so a same-size edit within a second of the first run would be missed
     env = {"NUMBA_CACHE_DIR": str(tmp / "cache"), "PATH": "/usr/bin:/bin",
-           "PYTHONPATH": str(ROOT)}
+           "PYTHONPATH": str(ROOT), "PYTHONDONTWRITEBYTECODE": "1"}
     res = subprocess.run([sys.executable, str(tmp / "run.py"), str(tmp / "src")], env=env,
                          capture_output=True, text=True, timeout=300, check=False)
     assert res.returncode == 0, res.stderr
@@ -127,7 +129,8 @@ def test_project_tolerance_edit_reaches_the_voronoi_kernels_with_a_warm_cache(tm
         print(json.dumps({"rtol": config.EDGE_MERGE_RTOL, "max_sides": int(sides.max()),
                           "n_valid": int(cells.valid.sum())}))
     """))
-    env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin"}
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin",
+           "PYTHONDONTWRITEBYTECODE": "1"}
 
     def run() -> dict:
         res = subprocess.run([sys.executable, str(script), str(copy)], env=env,
