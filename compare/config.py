@@ -30,6 +30,12 @@ REGION_STRIP_D: float = 2.0
 #: is the border itself: the frame cuts the packing there **(ours)**.
 REGION_BORDER_SLACK_D: float = 1.0
 
+#: Smallest height of a simulation's measuring region, in disk diameters, for
+#: its ρ to mean anything **(ours)**: one layer. With the margins above, a
+#: packing must be 3 + 1 + 3 d deep over the bed; see
+#: ``compare.regions.min_disks_for_region``.
+MIN_REGION_HEIGHT_D: float = 1.0
+
 #: Hexagonal close packing π/(2√3) = 0.9069, the densest packing of equal
 #: disks (paper §4: ρ_cp ≈ 0.91): no ρ of equal disks exceeds it, so a target,
 #: a measured ρ or a fitted asymptote above it is unphysical.

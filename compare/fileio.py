@@ -13,7 +13,14 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_path", "atomic_write_text"]
+__all__ = ["atomic_path", "atomic_write_text", "default_file_mode"]
+
+
+def default_file_mode() -> int:
+    """The permissions an ordinary ``open()`` gives a new file: 0o666 less the umask."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
 
 
 @contextlib.contextmanager
@@ -46,9 +53,7 @@ def atomic_path(target: str | os.PathLike, suffix: str | None = None) -> Iterato
         # mkstemp creates the file 0600; give the output the permissions an
         # ordinary open() would (0666 less the umask), so colleagues on a
         # shared file system can read it.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp_path, 0o666 & ~umask)
+        os.chmod(tmp_path, default_file_mode())
         os.replace(tmp_path, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

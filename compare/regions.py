@@ -32,10 +32,12 @@ __all__ = [
     "centre_box_region",
     "default_scan_region",
     "measuring_region",
+    "min_disks_for_region",
     "packing_density",
     "parse_region",
     "scan_packing_fraction",
     "surface_height",
+    "too_few_disks_reason",
 ]
 
 Region = tuple[float, float, float, float]
@@ -100,6 +102,46 @@ def measuring_region(
     if y1 <= y0:
         return None
     return (0.0, float(period), y0, y1)
+
+
+def min_disks_for_region(d: float, period: float = config.SIM_PERIOD) -> int:
+    """Fewest mobile disks whose packing always has a measuring region (spec §5).
+
+    The region runs from 3 d above the floor to 3 d below the free surface and
+    must be at least ``MIN_REGION_HEIGHT_D`` tall, so the packing must reach
+    ``h = (2·3 + 1) d`` over the floor. N disks of diameter d filling a strip of
+    width L above the bed tops (y = d/2) at area fraction φ reach
+    ``d/2 + N π d² / (4 φ L)``; the densest packing, φ = π/(2√3), reaches
+    least, so the bound holds for any packing.
+
+    Parameters
+    ----------
+    d : float
+        Disk diameter, units of L.
+    period : float
+        Box width L, units of L.
+
+    Returns
+    -------
+    int
+        The smallest such N (421 for the paper's d = 0.01784, L = 1).
+    """
+    depth = (2.0 * config.REGION_MARGIN_D + config.MIN_REGION_HEIGHT_D) * d - d / 2.0
+    return math.floor(depth * 4.0 * config.HEX_CLOSE_PACKING * period / (math.pi * d * d)) + 1
+
+
+def too_few_disks_reason(n: int, d: float, period: float = config.SIM_PERIOD) -> str | None:
+    """One sentence on why ``n`` disks are too few for a measuring region, or None.
+
+    The sentence both the ``simulate`` command and the density matching give.
+    """
+    n_min = min_disks_for_region(d, period)
+    if n >= n_min:
+        return None
+    return (f"{n} disks are too few for the measuring region of spec §5 (3 d above the "
+            f"floor to 3 d below the surface, at least {config.MIN_REGION_HEIGHT_D:g} d tall), "
+            f"so their ρ would be undefined; use at least {n_min} disks for d = {d:g} and a "
+            f"box {period:g} wide")
 
 
 def packing_density(positions: np.ndarray, d: float, period: float = config.SIM_PERIOD) -> float:

@@ -45,7 +45,7 @@ import gsd.hoomd
 import numpy as np
 
 from compare import config
-from compare.fileio import atomic_path
+from compare.fileio import atomic_path, default_file_mode
 from compare.packing_record import Packing, packing_from_arrays
 
 __all__ = [
@@ -271,6 +271,7 @@ class TrajectoryWriter:
     def finalize(self) -> Path:
         """Commit, then atomically rename the partial file onto the target."""
         self.commit()
+        os.chmod(self.partial, default_file_mode())  # gsd creates its files 0640
         os.replace(self.partial, self.target)
         return self.target
 

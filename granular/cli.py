@@ -20,14 +20,19 @@ Ten independent runs on a local Dask cluster of 2 workers, or on a cluster::
     simulate --taps 5000 --runs 80 --scheduler-file ~/scheduler.json --out /scratch/ens
 
 Outputs in ``--out`` (spec §8): per run ``runNNN.gsd`` (saved packings,
-HOOMD schema), ``runNNN.csv`` (tap, xi, rho, events, seconds) and
-``runNNN.json`` (parameters, version, seeds, result), plus ``simulate.json``
-for the whole command. Rerunning the same command after an interruption
-resumes from the checkpoints (``runNNN.checkpoint.npz``) and gives the same
-result bit for bit; rerunning a finished command only reports it.
+HOOMD schema), ``runNNN.csv`` (tap, xi, rho, events), ``runNNN.timing.csv`` (the
+wall-clock seconds of each tap) and ``runNNN.json`` (parameters, version,
+seeds, result), plus ``simulate.json`` for the whole command and
+``simulate.timing.json`` (its wall-clock times). Rerunning the same command
+after an interruption resumes from the checkpoints (``runNNN.checkpoint.npz``)
+and gives the same files bit for bit, all but the two timing files; rerunning
+a finished command only reports it. One command at a time owns ``--out``.
 
-Exit codes: 0 success; 1 a ``--match-density`` target was not reached within
-``--max-taps`` (the closest ρ and a hint are printed); 2 usage error.
+Exit codes (``compare.command_line``): 0 success; 1 a ``--match-density``
+target was not reached within ``--max-taps`` (the closest ρ and a hint are
+printed), a file that cannot be read or written, or ``--out`` in use by
+another command; 2 usage error; 130 interrupted (Ctrl-C: checkpoints are kept,
+rerun the same command to resume).
 """
 
 from __future__ import annotations
@@ -41,9 +46,22 @@ import sys
 import time
 from pathlib import Path
 
+from compare.command_line import (
+    EXIT_FAILED,
+    EXIT_OK,
+    Command,
+    OutputLock,
+    Parser,
+    add_common_options,
+    prepare_output_dir,
+    run_command,
+    tally_line,
+)
 from compare.config import HEX_CLOSE_PACKING
 from compare.fileio import atomic_write_text
 from compare.provenance import DISTRIBUTION, package_version
+from compare.regions import too_few_disks_reason
+from granular import config as granular_config
 from granular import ensemble, runspec
 from granular.material import material_params
 from granular.runner import TapProgress, execute
@@ -60,28 +78,24 @@ DEFAULT_OUT = "out/simulate"
 DEFAULT_TAPS = 100
 #: File holding the command-level summary.
 SUMMARY_NAME = "simulate.json"
+#: The wall-clock times of the whole command (not reproducible, so kept apart).
+TIMING_NAME = "simulate.timing.json"
 #: Glob patterns of the files ``--overwrite`` removes.
-_OUTPUT_GLOBS = ("run[0-9][0-9][0-9].*", ".run[0-9][0-9][0-9].gsd*.partial", SUMMARY_NAME)
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with exit code 2 and a one-sentence message on usage errors."""
-
-    def error(self, message: str):
-        message = message.rstrip(".") + "."
-        self.print_usage(sys.stderr)
-        self.exit(2, f"{self.prog}: error: {message}\n")
+_OUTPUT_GLOBS = ("run[0-9][0-9][0-9].*", ".run[0-9][0-9][0-9].gsd*.partial", SUMMARY_NAME,
+                 TIMING_NAME)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``simulate`` argument parser."""
-    p = _Parser(
+    p = Parser(
         prog="simulate",
         description=(
             "Tap a 2D packing of frictional inelastic disks (Zivkovic et al. 2011): "
             "compaction runs, packings at a target density, independent ensembles."
         ),
-        epilog="Exit codes: 0 ok, 1 --match-density target not reached, 2 usage error.",
+        epilog="Exit codes: 0 ok; 1 --match-density target not reached, a file that cannot "
+               "be read or written, or --out in use by another command; 2 usage error; "
+               "130 interrupted (rerun the same command to resume).",
         allow_abbrev=False,
     )
     mode = p.add_argument_group("what to run (default: --taps 100 --xi 0.03)")
@@ -108,8 +122,8 @@ def build_parser() -> argparse.ArgumentParser:
     sysg.add_argument("--seed", type=int, default=0,
                       help="root seed; run i uses SeedSequence(seed).spawn child i (default 0)")
     outg = p.add_argument_group("output")
-    outg.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
-                      help=f"output directory (default {DEFAULT_OUT})")
+    add_common_options(outg, out_default=DEFAULT_OUT,
+                       out_help="output directory of the runs' files")
     outg.add_argument("--save-every", type=int, default=runspec.DEFAULT_SAVE_EVERY,
                       metavar="K",
                       help="save every K-th packing to the GSD file; tap 0, the last tap and "
@@ -119,7 +133,6 @@ def build_parser() -> argparse.ArgumentParser:
                       help=f"checkpoint every C taps (default {runspec.DEFAULT_CHECKPOINT_EVERY})")
     outg.add_argument("--overwrite", action="store_true",
                       help="delete earlier results in DIR instead of resuming/reporting them")
-    outg.add_argument("--no-progress", action="store_true", help="no progress bars")
     par = p.add_argument_group("parallel runs (Dask)")
     par.add_argument("--runs", type=int, default=1, metavar="R",
                      help="independent runs (default 1)")
@@ -130,8 +143,6 @@ def build_parser() -> argparse.ArgumentParser:
                           "(also $DASK_SCHEDULER_ADDRESS)")
     par.add_argument("--scheduler-file", metavar="FILE",
                      help="use a running Dask scheduler described by this scheduler file")
-    p.add_argument("--version", action="version",
-                   version=f"%(prog)s {package_version()}")
     return p
 
 
@@ -167,6 +178,10 @@ def _validate(p: argparse.ArgumentParser, a: argparse.Namespace) -> RunSpec:
         p.error(f"--tolerance must be a positive density difference below 1, got {a.tolerance}")
     if a.scheduler_file is not None and not Path(a.scheduler_file).is_file():
         p.error(f"--scheduler-file {a.scheduler_file} does not exist")
+    too_few = too_few_disks_reason(a.n, float(granular_config.DIAMETER),
+                                   float(granular_config.PERIOD))
+    if too_few:
+        p.error(f"--n {a.n}: {too_few}")
     xi = runspec.DEFAULT_XI if a.xi is None else a.xi
     common = dict(n=a.n, material=material_params(a.material), seed=a.seed,
                   save_every=a.save_every)
@@ -217,15 +232,23 @@ def _describe(spec: RunSpec, res: RunResult, out: Path) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``simulate``; returns the exit code."""
+    """Entry point of ``simulate``; returns the exit code (0, 1, 2 or 130)."""
+    return run_command("simulate", _main, argv)
+
+
+def _main(cmd: Command, argv: list[str] | None) -> int:
     p = build_parser()
     a = p.parse_args(argv)
     spec0 = _validate(p, a)
     specs = ensemble.ensemble_specs(spec0, a.runs)
-    out = Path(a.out)
-    if out.exists() and not out.is_dir():
-        p.error(f"--out {out} exists and is not a directory")
-    if a.overwrite and out.is_dir():
+    out = prepare_output_dir(a.out)
+    cmd.out = out
+    with OutputLock(out, "simulate"):
+        return _run(cmd, p, a, spec0, specs, out, argv)
+
+
+def _run(cmd, p, a, spec0, specs, out, argv) -> int:
+    if a.overwrite:
         _overwrite(out)
     try:
         for s in specs:
@@ -237,6 +260,9 @@ def main(argv: list[str] | None = None) -> int:
     if spec0.mode == "match" and spec0.target > HEX_CLOSE_PACKING:
         print(f"simulate: warning: {not_reached_hint(spec0, None)}; tapping anyway "
               f"up to --max-taps {spec0.max_taps}.", file=sys.stderr)
+    progress = not (a.no_progress or a.quiet)
+    cmd.on_interrupt = (f"the finished runs and the checkpoints (every {a.checkpoint_every} "
+                        f"taps) are kept in {out}; rerun the same command to resume")
     external = bool(a.scheduler_address or a.scheduler_file
                     or os.environ.get(ensemble.SCHEDULER_ENV))
     t0 = time.perf_counter()
@@ -245,13 +271,13 @@ def main(argv: list[str] | None = None) -> int:
             specs, out,
             workers=None if external else (a.workers or min(a.runs, os.cpu_count() or 1)),
             scheduler_address=a.scheduler_address, scheduler_file=a.scheduler_file,
-            checkpoint_every=a.checkpoint_every, progress=not a.no_progress,
+            checkpoint_every=a.checkpoint_every, progress=progress,
             keep_packings=False)
     else:
-        bar = None if a.no_progress else TapProgress(spec0.total_taps, desc="run 0")
+        bar = TapProgress(spec0.total_taps, desc="run 0") if progress else None
         try:
             results = [execute(spec0, out, checkpoint_every=a.checkpoint_every,
-                                       progress=bar, keep_packings=False)]
+                               progress=bar, keep_packings=False)]
         finally:
             if bar is not None:
                 bar.close()
@@ -265,19 +291,23 @@ def main(argv: list[str] | None = None) -> int:
         "seeds": [r.seeds for r in results],
         "results": [{"run_index": s.run_index, **r.summary(), "files": r.files}
                     for s, r in zip(specs, results, strict=True)],
-        "timing": {"wall_seconds": wall,
-                   "run_seconds": [float(r.table["seconds"].sum()) for r in results]},
+        "timing": TIMING_NAME,
     }
+    timing = {"wall_seconds": wall,
+              "run_seconds": [float(r.table["seconds"].sum()) for r in results]}
+    atomic_write_text(out / TIMING_NAME, json.dumps(timing, indent=2, sort_keys=True) + "\n")
     atomic_write_text(out / SUMMARY_NAME, json.dumps(summary, indent=2, sort_keys=True) + "\n")
-    failed = False
+    failed = 0
     for s, r in zip(specs, results, strict=True):
         line = _describe(s, r, out)
         if s.mode == "match" and r.matched is None:
-            failed = True
+            failed += 1
             print(f"simulate: {line}", file=sys.stderr)
         else:
             print(line)
-    return 1 if failed else 0
+    if len(specs) > 1:
+        print(tally_line("simulate", len(specs) - failed, failed, "runs"))
+    return EXIT_FAILED if failed else EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -185,6 +185,17 @@ def _run_on(client, specs, out, checkpoint_every, progress, keep_packings):
                       key=f"tapping-run-{s.run_index}-{uuid.uuid4().hex[:8]}", pure=False)
         for s in specs
     ]
+    try:
+        return _collect(client, futures, specs, queue, progress)
+    except BaseException:
+        # Ctrl-C or a failed run: stop the others at once (on a shared cluster
+        # too); their checkpoints stay on disk for a rerun to continue from
+        client.cancel(futures, force=True)
+        raise
+
+
+def _collect(client, futures, specs, queue, progress):
+    """Wait for the runs, with progress bars fed from the workers' queue."""
     if not progress:
         return client.gather(futures)
     totals = {s.run_index: s.total_taps + 1 for s in specs}

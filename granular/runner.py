@@ -23,7 +23,7 @@ from collections.abc import Callable
 import numpy as np
 from tqdm.auto import tqdm
 
-from compare.fileio import atomic_path, atomic_write_text
+from compare.fileio import atomic_write_text
 from compare.provenance import DISTRIBUTION, package_version
 from compare.regions import packing_density
 from compare.trajectory import TrajectoryWriter, box_height, read_trajectory, stored_positions
@@ -44,6 +44,7 @@ from granular.runstore import (
     RunResult,
     load_complete,
     per_tap_table,
+    write_tables,
 )
 from granular.system import System
 from granular.tap import expand, tap_velocities
@@ -346,9 +347,8 @@ class _Runner:
             return result
         self._checkpoint()
         result.files = {"trajectory": files.gsd.name, "table": files.csv.name,
-                        "metadata": files.json.name}
-        with atomic_path(files.csv) as tmp:
-            result.table.to_csv(tmp, index=False)
+                        "timing": files.timing.name, "metadata": files.json.name}
+        write_tables(files, result.table)
         self.writer.finalize()
         meta = {
             "package": DISTRIBUTION,
@@ -358,7 +358,6 @@ class _Runner:
             "seeds": self.seeds,
             "result": result.summary(),
             "files": result.files,
-            "timing": {"wall_seconds": float(result.table["seconds"].sum())},
         }
         atomic_write_text(files.json, json.dumps(meta, indent=2, sort_keys=True) + "\n")
         files.checkpoint.unlink(missing_ok=True)

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from compare.fileio import atomic_path
 from compare.trajectory import partial_path, read_trajectory
 from granular.checkpoint import load_checkpoint, params_hash
 from granular.runspec import RunSpec
@@ -34,10 +35,13 @@ __all__ = [
     "check_output",
     "load_complete",
     "per_tap_table",
+    "write_tables",
 ]
 
 #: Columns of the per-tap table; ``seconds`` is wall-clock time (not reproducible).
 TABLE_COLUMNS = ("tap", "xi", "rho", "events", "seconds")
+#: The wall-clock columns: written to ``STEM.timing.csv``, never to ``STEM.csv``,
+#: so that every other output of a run is the same bit for bit on a rerun.
 TIMING_COLUMNS = ("seconds",)
 
 
@@ -148,9 +152,10 @@ def per_tap_table(rows: list, match: bool) -> pd.DataFrame:
 class RunFiles:
     """The files of run ``stem`` in directory ``out``.
 
-    ``STEM.gsd`` (trajectory), ``STEM.csv`` (per-tap table), ``STEM.json``
-    (parameters, version, seeds, result; written last, so its presence marks
-    a finished run), ``STEM.checkpoint.npz`` (only while running) and the
+    ``STEM.gsd`` (trajectory), ``STEM.csv`` (per-tap table without wall-clock
+    times), ``STEM.timing.csv`` (the wall-clock seconds of each tap),
+    ``STEM.json`` (parameters, version, seeds, result; written last, so its
+    presence marks a finished run), ``STEM.checkpoint.npz`` (only while running) and the
     hidden partial trajectory ``.STEM.gsd.partial`` (``.STEM.gsd.aK.partial``
     for attempt K > 0 of a density-matching run).
     """
@@ -160,6 +165,7 @@ class RunFiles:
         self.stem = stem
         self.gsd = self.out / f"{stem}.gsd"
         self.csv = self.out / f"{stem}.csv"
+        self.timing = self.out / f"{stem}.timing.csv"
         self.json = self.out / f"{stem}.json"
         self.checkpoint = self.out / f"{stem}.checkpoint.npz"
         self.partial = partial_path(self.gsd)
@@ -175,12 +181,29 @@ class RunFiles:
         return sorted(self.out.glob(f".{self.gsd.name}*.partial"))
 
     def all(self) -> list[Path]:
-        return [self.gsd, self.csv, self.json, self.checkpoint, *self.partials()]
+        return [self.gsd, self.csv, self.timing, self.json, self.checkpoint, *self.partials()]
 
     def remove(self) -> None:
         """Delete every file of this run."""
         for p in self.all():
             p.unlink(missing_ok=True)
+
+
+def write_tables(files: RunFiles, table: pd.DataFrame) -> None:
+    """Write the per-tap table: ``STEM.csv`` without, ``STEM.timing.csv`` with the wall-clock times.
+
+    Parameters
+    ----------
+    files : RunFiles
+        The run's files.
+    table : pandas.DataFrame
+        :func:`per_tap_table` of the run (``attempt`` first in match mode).
+    """
+    keys = [c for c in ("attempt", "tap") if c in table.columns]
+    with atomic_path(files.csv) as tmp:
+        table.drop(columns=list(TIMING_COLUMNS)).to_csv(tmp, index=False)
+    with atomic_path(files.timing) as tmp:
+        table[[*keys, *TIMING_COLUMNS]].to_csv(tmp, index=False)
 
 
 def load_complete(files: RunFiles, phash: str, keep_packings: bool) -> RunResult | None:
@@ -199,6 +222,10 @@ def load_complete(files: RunFiles, phash: str, keep_packings: bool) -> RunResult
     match = "attempt" in df.columns
     if not match:
         df.insert(0, "attempt", 0)
+    if "seconds" not in df.columns:
+        timing = pd.read_csv(files.timing) if files.timing.exists() else None
+        df["seconds"] = (timing["seconds"].to_numpy(float)
+                         if timing is not None and len(timing) == len(df) else np.nan)
     table = per_tap_table(df[["attempt", *TABLE_COLUMNS]].to_numpy().tolist(), match)
     packs = read_trajectory(files.gsd)
     res = meta.get("result", {})

@@ -56,7 +56,8 @@ def test_two_workers_give_the_serial_results(cluster, tmp_path):
     assert par[0].seeds["spawn_key"] == [0] and par[1].seeds["spawn_key"] == [1]
     assert not np.array_equal(par[0].packings[2], par[1].packings[2])
     assert sorted(f.name for f in (tmp_path / "ens").iterdir()) == [
-        "run000.csv", "run000.gsd", "run000.json", "run001.csv", "run001.gsd", "run001.json"]
+        "run000.csv", "run000.gsd", "run000.json", "run000.timing.csv",
+        "run001.csv", "run001.gsd", "run001.json", "run001.timing.csv"]
 
 
 def test_cli_runs_on_an_existing_scheduler(cluster, tmp_path, capsys):
@@ -66,7 +67,8 @@ def test_cli_runs_on_an_existing_scheduler(cluster, tmp_path, capsys):
                      "--out", str(out)])
     assert code == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    assert [ln.split(":")[0] for ln in lines] == ["run 0", "run 1"]
+    assert [ln.split(":")[0] for ln in lines] == ["run 0", "run 1", "simulate"]
+    assert lines[-1] == "simulate: 2 of 2 runs done"  # the tally of several runs
     summary = json.loads((out / "simulate.json").read_text())
     assert summary["runs"] == 2 and [r["run_index"] for r in summary["results"]] == [0, 1]
     ser = runner.execute(_spec(run_index=1))

@@ -77,20 +77,28 @@ def test_version_and_help(capsys):
 
 
 # ------------------------------------------------------ runs (use the engine)
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def _files(out: Path) -> dict:
     return {p.name: p for p in sorted(out.iterdir())}
 
 
-def _strip_timing(path: Path):
-    """File content without wall-clock values (CSV column, JSON 'timing'/'command')."""
-    if path.suffix == ".csv":
-        return pd.read_csv(path).drop(columns=["seconds"]).to_csv(index=False)
-    if path.suffix == ".json":
+def _comparable(path: Path):
+    """A file's bytes, but simulate.json without its command line (it names --out)."""
+    if path.name == "simulate.json":
         meta = json.loads(path.read_text())
-        meta.pop("timing", None)
-        meta.pop("command", None)  # contains --out, which differs
+        meta.pop("command")
         return meta
     return path.read_bytes()
+
+
+def _reproducible(out: Path) -> dict:
+    """Every output file but the wall-clock ones (names with 'timing')."""
+    return {name: _comparable(p) for name, p in _files(out).items() if "timing" not in name}
 
 
 def test_same_seed_gives_identical_outputs(capsys, tmp_path):
@@ -100,16 +108,20 @@ def test_same_seed_gives_identical_outputs(capsys, tmp_path):
     assert _run(capsys, *args, "--seed", 5, "--out", tmp_path / "b")[0] == 0
     fa, fb = _files(tmp_path / "a"), _files(tmp_path / "b")
     assert sorted(fa) == sorted(fb) == ["run000.csv", "run000.gsd", "run000.json",
-                                        "simulate.json"]
-    for name in fa:
-        assert _strip_timing(fa[name]) == _strip_timing(fb[name]), name
+                                        "run000.timing.csv", "simulate.json",
+                                        "simulate.timing.json"]
+    assert _reproducible(tmp_path / "a") == _reproducible(tmp_path / "b")  # bit for bit
+    for name in fa:  # every output readable by colleagues, as an ordinary open() makes it
+        assert fa[name].stat().st_mode & 0o777 == 0o666 & ~_umask(), name
     # a different seed gives a different run
     assert _run(capsys, *args, "--seed", 6, "--out", tmp_path / "c")[0] == 0
     assert (tmp_path / "c/run000.gsd").read_bytes() != fa["run000.gsd"].read_bytes()
 
     # outputs: per-tap CSV, JSON with parameters/version/seeds, GSD of saved taps
     table = pd.read_csv(fa["run000.csv"])
-    assert list(table.columns) == ["tap", "xi", "rho", "events", "seconds"]
+    assert list(table.columns) == ["tap", "xi", "rho", "events"]
+    timing = pd.read_csv(fa["run000.timing.csv"])
+    assert list(timing.columns) == ["tap", "seconds"] and (timing["seconds"] > 0).all()
     assert table["tap"].tolist() == [0, 1, 2, 3]
     assert table["xi"].tolist() == [0.0, 0.03, 0.03, 0.03]
     assert (table["events"] > 0).all()
@@ -156,7 +168,7 @@ def test_match_density_reaches_target_and_saves_that_packing(capsys, tmp_path):
     assert [p.frame for p in packs] == list(range(matched["tap"] + 1))  # history of the match
     assert f"matched rho = {matched['rho']:.4f} at tap {matched['tap']}" in stdout
     table = pd.read_csv(out / "run000.csv")
-    assert list(table.columns) == ["attempt", "tap", "xi", "rho", "events", "seconds"]
+    assert list(table.columns) == ["attempt", "tap", "xi", "rho", "events"]
     assert (table["attempt"].iloc[-1], table["tap"].iloc[-1]) == (matched["attempt"],
                                                                  matched["tap"])
     assert (abs(table["rho"].iloc[:-1] - target) > tol).all()  # stops at the first match
@@ -236,5 +248,4 @@ def test_killed_run_resumes_bit_identical(tmp_path, capsys):
     for a, b in zip(ref, got, strict=True):
         np.testing.assert_array_equal(a.centers, b.centers)
         assert (a.rho, a.meta["events"]) == (b.rho, b.meta["events"])
-    for name in ("run000.csv", "run000.json"):
-        assert _strip_timing(ref_out / name) == _strip_timing(out / name)
+    assert _reproducible(out) == _reproducible(ref_out)  # every file, byte for byte

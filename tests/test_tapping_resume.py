@@ -56,9 +56,9 @@ def _run(spec, out, kills=()):
 def _content(out, res):
     frames = read_trajectory(out / "run000.gsd")
     meta = json.loads((out / "run000.json").read_text())
-    meta.pop("timing")
+    assert "timing" not in meta  # wall-clock times live in run000.timing.csv only
     return (
-        pd.read_csv(out / "run000.csv").drop(columns="seconds"),
+        pd.read_csv(out / "run000.csv"),
         [(f.meta["attempt"], f.frame, f.rho, f.meta["events"], f.centers) for f in frames],
         meta,
         res.table.drop(columns="seconds"),
@@ -97,4 +97,4 @@ def test_interrupted_match_run_resumes_bit_identical(tmp_path, reference, kills)
         np.testing.assert_array_equal(packings[k], reference[4][k])
     # nothing left over: no checkpoint, no partial trajectories of any attempt
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run000.csv", "run000.gsd",
-                                                          "run000.json"]
+                                                          "run000.json", "run000.timing.csv"]
