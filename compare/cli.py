@@ -10,8 +10,10 @@ counts of each packing, computes ζ with the shared Voronoi module, and writes
 into ``--out``: ``report.html`` (self-contained), ``report.json``,
 ``zeta_cells.csv`` (ζ per cell) and ``figures/*.pdf|png``.
 
-Exit codes: 0 ok, 2 usage error (bad arguments or unreadable inputs; one
-sentence on stderr).
+Exit codes (``compare.command_line``): 0 ok; 1 an output that cannot be
+written, or ``--out`` in use by another command; 2 usage error (bad arguments
+or unreadable inputs); 130 interrupted (nothing is half-written). One sentence
+on stderr.
 """
 
 from __future__ import annotations
@@ -25,20 +27,23 @@ from pathlib import Path
 import pandas as pd
 
 from compare import config as ccfg
+from compare.command_line import (
+    EXIT_OK,
+    Command,
+    OutputLock,
+    Parser,
+    UsageError,
+    add_common_options,
+    prepare_output_dir,
+    run_command,
+)
 from compare.inputs import load_packings
-from compare.provenance import package_version
 from compare.regions import parse_region
 from compare.report import build_report
 from compare.trajectory import read_trajectory
 
-EXIT_OK = 0
-EXIT_USAGE = 2
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one sentence, exit 2
-        self.print_usage(sys.stderr)
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+#: Default output directory of ``compare`` (ours).
+DEFAULT_OUT = "out/compare"
 
 
 def _int_list(text: str) -> list[int]:
@@ -71,19 +76,18 @@ def _positive_int(text: str) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``compare``."""
-    p = _Parser(
+    p = Parser(
         prog="compare",
         description="Compare scanned (detect) and simulated (simulate) 2D packings by the "
                     "Voronoi shape factor zeta: densities, P(zeta), KS/AD/Wasserstein and a "
                     "configuration-level permutation test, in one HTML report.",
-        epilog="Exit codes: 0 ok, 2 usage error.")
+        epilog="Exit codes: 0 ok; 1 an output that cannot be written or --out in use; "
+               "2 usage error; 130 interrupted.")
     p.add_argument("inputs", nargs="+", metavar="FILE",
                    help="detection tables (*.disks.csv, with their .json sidecar) and "
                         "simulated trajectories (*.gsd)")
     p.add_argument("--taps", type=_int_list, default=None, metavar="T1,T2,...",
                    help="taps to take from every trajectory (default: its last packing)")
-    p.add_argument("--out", type=Path, default=Path("out/compare"), metavar="DIR",
-                   help="output directory (default out/compare)")
     p.add_argument("--region", type=_region, default=None, metavar="X0,X1,Y0,Y1",
                    help="measuring region of the scans in mm (default: from each sidecar)")
     p.add_argument("--min-cells", type=_positive_int, default=ccfg.MIN_VALID_CELLS,
@@ -95,7 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=ccfg.REPORT_SEED,
                    help=f"seed of all resampling (default {ccfg.REPORT_SEED})")
     p.add_argument("--no-figures", action="store_true", help="write no figures")
-    p.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
+    add_common_options(p, out_default=DEFAULT_OUT,
+                       out_help="output directory of the report, the cell table and the figures")
     return p
 
 
@@ -123,28 +128,41 @@ def _rho_tables(paths: Sequence[Path]) -> dict[str, pd.DataFrame]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``compare``; returns the exit code."""
+    """Run ``compare``; returns the exit code (0, 1, 2 or 130)."""
+    return run_command("compare", _main, argv)
+
+
+def _main(cmd: Command, argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     for f in args.inputs:
         path = Path(f)
+        if path.is_dir():
+            parser.error(f"{f} is a directory; give the files in it, e.g. {path}/*.gsd or "
+                         f"{path}/*.disks.csv")
         if path.suffix.lower() not in (".csv", ".gsd"):
             parser.error(f"{f}: expected a detection table (.disks.csv) or a simulated "
                          "trajectory (.gsd)")
         if not path.is_file():
             parser.error(f"{f}: no such file")
-    if args.out.exists() and not args.out.is_dir():
-        parser.error(f"--out {args.out} exists and is not a directory")
+    out = prepare_output_dir(args.out)  # before any of the work
+    cmd.out = out
+    cmd.on_interrupt = f"nothing was written to {out} (the report is written last)"
+    with OutputLock(out, "compare"):
+        return _compare(parser, args, out, argv)
 
+
+def _compare(parser, args, out: Path, argv) -> int:
     try:
         packings = load_packings(args.inputs, args.taps, region=args.region,
                                  min_cells=args.min_cells)
     except ValueError as exc:
-        parser.error(str(exc).rstrip("."))
+        raise UsageError(str(exc)) from None
 
     width = max(len(p.label) for p in packings)
-    print(f"compare: {len(packings)} packing(s)")
-    for p in packings:
+    if not args.quiet:
+        print(f"compare: {len(packings)} packing(s)")
+    for p in packings if not args.quiet else []:
         extra = ""
         if p.kind == "sim":
             extra = f"  material {p.meta.get('material', '?')}, {p.meta.get('protocol', '')}"
@@ -156,11 +174,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     command = "compare " + " ".join(shlex.quote(a) for a in (
         sys.argv[1:] if argv is None else list(argv)))
     try:
-        rep = build_report(packings, args.out, taps=args.taps, rho_runs=rho_runs,
+        rep = build_report(packings, out, taps=args.taps, rho_runs=rho_runs,
                            command=command, seed=args.seed, n_permutations=args.permutations,
                            figures=not args.no_figures)
     except ValueError as exc:
-        parser.error(str(exc).rstrip("."))
+        raise UsageError(str(exc)) from None
     for c in rep.summary["comparisons"]:
         pk = c["permutation_ks"]
         perm = (f"permutation p = {pk['pvalue']:.3g} ({c['configs_a']} vs {c['configs_b']} "

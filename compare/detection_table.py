@@ -31,7 +31,7 @@ import pandas as pd
 from compare import config
 from compare.packing import packing_fraction
 from compare.packing_record import Packing, jsonable
-from compare.regions import centre_box_region, parse_region
+from compare.regions import parse_region
 
 __all__ = [
     "DETECTION_COLUMNS",
@@ -239,8 +239,14 @@ def read_detection(
                 "for the 3 d margins of spec §5); pass one in mm with --region x0,x1,y0,y1."
             )
         if reg is None:
-            reg = centre_box_region(centers[keep], d_med)
-            rho_source = "recomputed in the default region (no region in the sidecar)"
+            # no silent stand-in region: a different region is a different ρ and
+            # other cells than the scan's own (issue 14)
+            why = (f"has no JSON sidecar beside it ({sc.name})" if not sc.is_file()
+                   else f"has a sidecar ({sc.name}) without a measuring region")
+            raise ValueError(
+                f"{p}: the table {why}, so its measuring region and ρ are unknown; keep the "
+                "detect outputs together, or pass the region in mm with --region x0,x1,y0,y1."
+            )
     x0, x1, y0, y1 = reg
     inside = ((centers[keep, 0] >= x0) & (centers[keep, 0] <= x1) & (centers[keep, 1] >= y0)
               & (centers[keep, 1] <= y1))

@@ -53,6 +53,7 @@ import warnings
 import numpy as np
 
 from compare.config import HEX_CLOSE_PACKING
+from compare.regions import too_few_disks_reason
 from granular.material import material_params
 from granular.runner import TapProgress, execute
 from granular.runspec import (
@@ -154,7 +155,15 @@ def run(
     spec = RunSpec(n=n, material=material_params("B" if material is None else material),
                    schedule=_as_schedule(schedule), seed=seed, run_index=run_index,
                    save_every=save_every, **kwargs)
+    _warn_if_too_few(spec)
     return _execute_with_bar(spec, out, checkpoint_every, progress)
+
+
+def _warn_if_too_few(spec: RunSpec) -> None:
+    """ρ of a packing too shallow for the spec §5 region is NaN: say so, once, up front."""
+    reason = too_few_disks_reason(spec.n, float(spec.d), float(spec.period))
+    if reason is not None:
+        warnings.warn(f"{reason}; the run goes on, with ρ = NaN", stacklevel=3)
 
 
 def match_density(
@@ -211,6 +220,7 @@ def match_density(
                    run_index=run_index, save_every=save_every, **kwargs)
     if target > HEX_CLOSE_PACKING:
         warnings.warn(not_reached_hint(spec, None), stacklevel=2)
+    _warn_if_too_few(spec)
     res = _execute_with_bar(spec, out, checkpoint_every, progress)
     if res.matched is None:
         raise TargetNotReachedError(not_reached_message(spec, res), res)
@@ -232,9 +242,10 @@ def not_reached_hint(spec: RunSpec, result: RunResult | None) -> str:
         return (f"target {spec.target} exceeds hexagonal close packing "
                 f"π/(2√3) = {HEX_CLOSE_PACKING:.4f}, which no packing of equal disks exceeds")
     rho = np.array([]) if result is None else result.table["rho"].dropna().to_numpy()
-    if result is not None and rho.size == 0:
-        return ("the packings are too shallow for the measuring region of spec §5 (3 d "
-                "from the floor and from the surface), so ρ is undefined; use N >= 450")
+    too_few = too_few_disks_reason(spec.n, float(spec.d), float(spec.period))
+    if too_few is not None or (result is not None and rho.size == 0):
+        return too_few or ("the packings are too shallow for the measuring region of spec §5 "
+                           "(3 d from the floor and from the surface), so ρ is undefined")
     lo, hi = spec.target - spec.tolerance, spec.target + spec.tolerance
     if rho.size and (rho > hi).all():
         return ("every packing, the initial states included, was denser than the target; "

@@ -26,13 +26,25 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from compare.command_line import (
+    EXIT_FAILED,
+    EXIT_OK,
+    Command,
+    OutputLock,
+    Parser,
+    add_common_options,
+    prepare_output_dir,
+    run_command,
+    tally_line,
+)
 from compare.regions import parse_region
 from imaging import config
 from imaging.detect import read_scan
 from imaging.measure import measure_scan, summary_line, write_outputs
 from imaging.units import check_dpi
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+#: Default output directory of ``detect`` (ours).
+DEFAULT_OUT = os.path.join("out", "detect")
 
 
 def _dpi(text: str) -> float:
@@ -61,11 +73,13 @@ def _region(text: str):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    """The ``detect`` argument parser."""
+    p = Parser(
         prog="detect",
         description="Detect disks in flatbed scans (TIFF/PNG/JPEG, 8/16-bit, grey or colour) and "
         "write <stem>.disks.csv, <stem>.json and <stem>.overlay.png per scan.",
-        epilog="Exit codes: 0 ok, 1 some scans failed, 2 usage error.",
+        epilog="Exit codes: 0 ok; 1 some scans failed, an output that cannot be written or "
+        "--out in use; 2 usage error; 130 interrupted (finished scans are kept).",
     )
     p.add_argument("scans", nargs="+", help="scan files or glob patterns (e.g. 'scans/*.png')")
     p.add_argument(
@@ -82,9 +96,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="disk diameter in mm (default: estimated from each scan)",
     )
     p.add_argument(
-        "--out", default=os.path.join("out", "detect"), help="output directory (default out/detect)"
-    )
-    p.add_argument(
         "--region",
         type=_region,
         default=None,
@@ -98,6 +109,8 @@ def build_parser() -> argparse.ArgumentParser:
         default="auto",
         help="disks brighter or darker than the background (default: measured)",
     )
+    add_common_options(p, out_default=DEFAULT_OUT,
+                       out_help="output directory of the tables, sidecars and overlays")
     return p
 
 
@@ -112,32 +125,44 @@ def _expand(patterns: Sequence[str]) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``detect``; returns the exit code (0, 1, 2 or 130)."""
+    return run_command("detect", _main, argv)
+
+
+def _main(cmd: Command, argv: Sequence[str] | None) -> int:
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    for pat in args.scans:
+        if os.path.isdir(pat):
+            parser.error(f"{pat} is a directory; give image files or a glob such as "
+                         f"'{os.path.join(pat, '*.png')}'")
     files = _expand(args.scans)
     if not files:
-        parser.print_usage(sys.stderr)
-        print(f"detect: error: no file matched {' '.join(args.scans)}", file=sys.stderr)
-        return EXIT_USAGE
+        parser.error(f"no file matched {' '.join(args.scans)}")
     stems = [Path(f).name.rsplit(".", 1)[0] for f in files]
     dup = sorted({s for s in stems if stems.count(s) > 1})
     if dup:
-        print(
-            f"detect: error: several inputs share the stem(s) {', '.join(dup)}; their outputs "
-            "would overwrite each other.",
-            file=sys.stderr,
-        )
-        return EXIT_USAGE
+        parser.error(f"several inputs share the stem(s) {', '.join(dup)}; their outputs "
+                     "would overwrite each other")
+    out = prepare_output_dir(args.out)
+    cmd.out = out
+    with OutputLock(out, "detect"):
+        return _detect(cmd, args, argv, files, stems, out)
 
-    failed = 0
+
+def _detect(cmd, args, argv, files, stems, out) -> int:
+    quiet = args.quiet
+    failed = done = 0
     for path, stem in tqdm(
         list(zip(files, stems, strict=True)),
         desc="detect",
         unit="scan",
         file=sys.stderr,
-        disable=False,
+        disable=quiet or args.no_progress,
     ):
+        cmd.on_interrupt = (f"{done} scan(s) finished and written to {out}, each with all "
+                            "three files; rerun with the remaining scans")
         try:
             image = read_scan(path)
             disks, info = measure_scan(
@@ -149,13 +174,21 @@ def main(argv: Sequence[str] | None = None) -> int:
                 polarity=args.polarity,
             )
             info["command"] = ["detect", *argv]  # with the version: reproducible from the JSON
-            write_outputs(args.out, stem, image, disks, info)
+            # the wall-clock time goes to the summary line only: every file is
+            # then the same bit for bit when the command is rerun
+            record = {k: v for k, v in info.items() if k != "elapsed_s"}
+            write_outputs(out, stem, image, disks, record)
         except (ValueError, OSError) as e:
             failed += 1
             msg = str(e)
-            tqdm.write(f"error: {msg if path in msg else f'{path}: {msg}'}", file=sys.stderr)
+            tqdm.write(f"detect: error: {msg if path in msg else f'{path}: {msg}'}",
+                       file=sys.stderr)
             continue
-        tqdm.write(summary_line(path, info))
+        done += 1
+        if not quiet or len(files) == 1:
+            tqdm.write(summary_line(path, info))
+    if len(files) > 1:
+        print(tally_line("detect", done, failed, "scans"))
     return EXIT_FAILED if failed else EXIT_OK
 
 

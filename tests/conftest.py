@@ -21,6 +21,11 @@ from _compare_data import detected_scan, small_run
 from filelock import FileLock
 
 
+def _worker_id(config) -> str:
+    """The xdist worker's id (``gw0`` ...), or ``master`` without xdist."""
+    return getattr(config, "workerinput", {}).get("workerid", "master")
+
+
 def _shared(tmp_path_factory, worker_id: str, name: str, build: Callable[[Path], dict]) -> dict:
     """Build ``name`` once for all workers; return its JSON-friendly description.
 
@@ -40,7 +45,7 @@ def _shared(tmp_path_factory, worker_id: str, name: str, build: Callable[[Path],
 
 
 @pytest.fixture(scope="session")
-def compare_inputs(tmp_path_factory, worker_id) -> dict:
+def compare_inputs(tmp_path_factory, pytestconfig) -> dict:
     """Two small GSD runs of material B (seeds 1 and 2) and the detected bundled scan.
 
     Returns ``{"root": Path, "gsd": [Path, Path], "table": Path}``; treat the
@@ -52,6 +57,6 @@ def compare_inputs(tmp_path_factory, worker_id) -> dict:
         table = detected_scan(d / "det")
         return {"root": str(d), "gsd": [str(g) for g in gsd], "table": str(table)}
 
-    info = _shared(tmp_path_factory, worker_id, "compare-inputs", build)
+    info = _shared(tmp_path_factory, _worker_id(pytestconfig), "compare-inputs", build)
     return {"root": Path(info["root"]), "gsd": [Path(g) for g in info["gsd"]],
             "table": Path(info["table"])}

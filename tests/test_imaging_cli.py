@@ -95,8 +95,9 @@ def test_bad_file_gets_one_error_line_and_others_continue(scans, tmp_path, capsy
     rc = cli.main([str(scans / "*.png"), str(scans / "empty.tif"), "--out", str(out)])
     assert rc == 1
     captured = capsys.readouterr()
-    err_lines = [ln for ln in captured.err.splitlines() if ln.startswith("error:")]
+    err_lines = [ln for ln in captured.err.splitlines() if ln.startswith("detect: error:")]
     assert len(err_lines) == 2
+    assert "detect: 2 of 4 scans done, 2 failed" in captured.out  # the final tally
     assert any("broken.png" in ln and "not a readable image" in ln for ln in err_lines)
     assert any("empty.tif" in ln and "empty" in ln for ln in err_lines)
     names = sorted(p.name for p in out.iterdir())
@@ -123,10 +124,8 @@ def test_too_small_image_fails_that_file(tmp_path, capsys):
     ],
 )
 def test_usage_errors_exit_2(scans, args, capsys):
-    with pytest.raises(SystemExit) as exc:
-        cli.main([str(scans / "wall_6mm_600dpi.png"), *args])
-    assert exc.value.code == 2
-    assert "error" in capsys.readouterr().err
+    assert cli.main([str(scans / "wall_6mm_600dpi.png"), *args]) == 2
+    assert "detect: error:" in capsys.readouterr().err
 
 
 def test_no_file_matched_exits_2(tmp_path, capsys):
