@@ -10,10 +10,12 @@ counts of each packing, computes ζ with the shared Voronoi module, and writes
 into ``--out``: ``report.html`` (self-contained), ``report.json``,
 ``zeta_cells.csv`` (ζ per cell) and ``figures/*.pdf|png``.
 
-Exit codes (``compare.command_line``): 0 ok; 1 an output that cannot be
-written, or ``--out`` in use by another command; 2 usage error (bad arguments
-or unreadable inputs); 130 interrupted (nothing is half-written). One sentence
-on stderr.
+Exit codes (``compare.command_line``): 0 ok; 1 an input that cannot be read
+(missing, unreadable, not a detection table or trajectory, a table and sidecar
+that do not belong together), an output that cannot be written, or ``--out``
+in use by another command; 2 usage error (bad arguments, or inputs that do not
+fit them: too few cells, an empty region, a missing tap); 130 interrupted
+(nothing is half-written). One sentence on stderr.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from compare import config as ccfg
 from compare.command_line import (
     EXIT_OK,
     Command,
+    FileProblem,
     OutputLock,
     Parser,
     UsageError,
@@ -37,6 +40,7 @@ from compare.command_line import (
     prepare_output_dir,
     run_command,
 )
+from compare.fileio import UnreadableFileError
 from compare.inputs import load_packings
 from compare.regions import parse_region
 from compare.report import build_report
@@ -81,8 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Compare scanned (detect) and simulated (simulate) 2D packings by the "
                     "Voronoi shape factor zeta: densities, P(zeta), KS/AD/Wasserstein and a "
                     "configuration-level permutation test, in one HTML report.",
-        epilog="Exit codes: 0 ok; 1 an output that cannot be written or --out in use; "
-               "2 usage error; 130 interrupted.")
+        epilog="Exit codes: 0 ok; 1 an input that cannot be read, an output that cannot be "
+               "written or --out in use; 2 usage error; 130 interrupted.")
     p.add_argument("inputs", nargs="+", metavar="FILE",
                    help="detection tables (*.disks.csv, with their .json sidecar) and "
                         "simulated trajectories (*.gsd)")
@@ -156,7 +160,9 @@ def _compare(parser, args, out: Path, argv) -> int:
     try:
         packings = load_packings(args.inputs, args.taps, region=args.region,
                                  min_cells=args.min_cells)
-    except ValueError as exc:
+    except UnreadableFileError as exc:  # a missing, unreadable or foreign file: exit 1
+        raise FileProblem(str(exc)) from None
+    except ValueError as exc:  # the content does not fit the options: exit 2
         raise UsageError(str(exc)) from None
 
     width = max(len(p.label) for p in packings)

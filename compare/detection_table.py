@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from compare import config
+from compare.fileio import UnreadableFileError
 from compare.packing import packing_fraction
 from compare.packing_record import Packing, jsonable
 from compare.regions import parse_region
@@ -147,32 +148,32 @@ def read_detection(
     """
     p = Path(path)
     if not p.is_file():
-        raise ValueError(f"{p}: no such detection table.")
+        raise UnreadableFileError(f"{p}: no such detection table.")
     try:
         df = pd.read_csv(p)
     except Exception as exc:  # pandas raises many types on garbage
-        raise ValueError(f"{p}: not a readable CSV detection table ({exc}).") from None
+        raise UnreadableFileError(f"{p}: not a readable CSV detection table ({exc}).") from None
     missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
     if missing:
-        raise ValueError(
+        raise UnreadableFileError(
             f"{p}: not a detection table; columns {missing} are missing "
             f"(expected {', '.join(REQUIRED_COLUMNS)}, spec §8)."
         )
     if len(df) == 0:
-        raise ValueError(f"{p}: the detection table has no disks.")
+        raise UnreadableFileError(f"{p}: the detection table has no disks.")
     num = df[["x_px", "y_px", "r_px", "x_mm", "y_mm", "d_mm"]]
     try:
         num = num.astype(float)
     except (TypeError, ValueError):
-        raise ValueError(f"{p}: the coordinate columns must be numbers.") from None
+        raise UnreadableFileError(f"{p}: the coordinate columns must be numbers.") from None
     if not np.all(np.isfinite(num.to_numpy())):
-        raise ValueError(f"{p}: the coordinate columns contain NaN or infinite values.")
+        raise UnreadableFileError(f"{p}: the coordinate columns contain NaN or infinite values.")
     edge = df["edge"]
     if edge.dtype != bool:
         edge = edge.astype(str).str.strip().str.lower().map(
             {"true": True, "false": False, "1": True, "0": False})
         if edge.isna().any():
-            raise ValueError(f"{p}: the edge column must hold true/false.")
+            raise UnreadableFileError(f"{p}: the edge column must hold true/false.")
         edge = edge.astype(bool)
     edge = edge.to_numpy()
 
@@ -182,11 +183,11 @@ def read_detection(
         try:
             meta = json.loads(sc.read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
-            raise ValueError(f"{sc}: not a readable JSON sidecar ({exc}).") from None
+            raise UnreadableFileError(f"{sc}: not a readable JSON sidecar ({exc}).") from None
         if not isinstance(meta, dict):
-            raise ValueError(f"{sc}: the JSON sidecar must be an object.")
+            raise UnreadableFileError(f"{sc}: the JSON sidecar must be an object.")
     elif sidecar is not None:
-        raise ValueError(f"{sc}: no such JSON sidecar.")
+        raise UnreadableFileError(f"{sc}: no such JSON sidecar.")
 
     dpi = meta.get("dpi")
     if dpi is not None:
@@ -201,7 +202,7 @@ def read_detection(
         if err > config.UNIT_CHECK_PX:
             big = np.abs(px) > 1.0
             ratio = float(np.median(mm[big] / (px[big] * mm_per_px))) if big.any() else np.nan
-            raise ValueError(
+            raise UnreadableFileError(
                 f"{p}: mismatched units: x_mm, y_mm, d_mm are not x_px, y_px, 2 r_px times "
                 f"25.4/dpi with the sidecar's dpi = {dpi:g} (the mm columns are {ratio:.4g} "
                 "times that); the table and its sidecar do not belong together."

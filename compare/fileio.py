@@ -1,4 +1,4 @@
-"""Atomic output files shared by every command of the toolkit.
+"""File I/O shared by every command of the toolkit: atomic output, unreadable inputs.
 
 A failure must never leave a half-written output behind (developers' guide):
 every writer writes to a temporary file in the destination directory and
@@ -13,7 +13,16 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_path", "atomic_write_text", "default_file_mode"]
+__all__ = ["UnreadableFileError", "atomic_path", "atomic_write_text", "default_file_mode"]
+
+
+class UnreadableFileError(ValueError):
+    """An input file that is missing, unreadable or not what it claims to be.
+
+    The message names the path and the reason in one sentence; the commands
+    exit 1 on it (a ``ValueError`` about the content's meaning, e.g. too few
+    cells, is a usage error instead, exit 2).
+    """
 
 
 def default_file_mode() -> int:

@@ -45,7 +45,7 @@ import gsd.hoomd
 import numpy as np
 
 from compare import config
-from compare.fileio import atomic_path, default_file_mode
+from compare.fileio import UnreadableFileError, atomic_path, default_file_mode
 from compare.packing_record import Packing, packing_from_arrays
 
 __all__ = [
@@ -359,10 +359,10 @@ def _packing_from_frame(frame, path, params, prefix) -> Packing:
     log = frame.log
     need = ("tap", "origin", "material", "geometry")
     if any(LOG_PREFIX + k not in log for k in need):
-        raise ValueError(f"{path} is not a simulate trajectory: it lacks granular/ logs.")
+        raise UnreadableFileError(f"{path} is not a simulate trajectory: it lacks granular/ logs.")
     types = list(frame.particles.types)
     if "disk" not in types:
-        raise ValueError(f"{path} is not a simulate trajectory: no 'disk' particles.")
+        raise UnreadableFileError(f"{path} is not a simulate trajectory: no 'disk' particles.")
     tid = np.asarray(frame.particles.typeid)
     pos = np.asarray(frame.particles.position, dtype=np.float64)[:, :2]
     origin = np.asarray(log[LOG_PREFIX + "origin"], dtype=np.float64)
@@ -450,15 +450,15 @@ def read_gsd(
     """
     p = Path(path)
     if not p.is_file():
-        raise ValueError(f"{p}: no such GSD file.")
+        raise UnreadableFileError(f"{p}: no such GSD file.")
     try:
         frames = read_trajectory(p, label=label)
     except ValueError as exc:
-        raise ValueError(str(exc)) from None
+        raise UnreadableFileError(str(exc)) from None
     except Exception as exc:  # gsd raises RuntimeError/OSError on non-GSD files
-        raise ValueError(f"{p}: not a readable GSD trajectory ({exc}).") from None
+        raise UnreadableFileError(f"{p}: not a readable GSD trajectory ({exc}).") from None
     if not frames:
-        raise ValueError(f"{p}: the trajectory holds no frames.")
+        raise UnreadableFileError(f"{p}: the trajectory holds no frames.")
     # in density-matching runs several attempts restart at tap 0; keep the
     # last frame of each tap (the final attempt)
     by_tap: dict[int, Packing] = {}

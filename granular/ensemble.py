@@ -26,7 +26,10 @@ client shows tqdm bars over taps and over runs.
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
+import signal
+import threading
 import time
 import uuid
 from collections.abc import Iterator, Sequence
@@ -99,9 +102,32 @@ def connect(
             yield client
     else:
         n = workers or os.cpu_count() or 1
-        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                          dashboard_address=None) as cluster, Client(cluster) as client:
+        with _local_cluster(n) as cluster, Client(cluster) as client:
             yield client
+
+
+@contextlib.contextmanager
+def _local_cluster(n: int) -> Iterator[LocalCluster]:
+    """A LocalCluster of ``n`` single-threaded worker processes that ignore Ctrl-C.
+
+    A terminal's Ctrl-C reaches the whole process group. The workers start
+    with SIGINT ignored (a disposition that survives ``exec``), so the main
+    process alone handles it: it cancels the runs and closes the cluster,
+    and the workers neither print tracebacks nor run on.
+    """
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        # the workers' own log (a cancelled task, a lost heartbeat while the
+        # cluster shuts down after Ctrl-C) stays off the terminal; a run's own
+        # error still reaches the command through its future
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.CRITICAL)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
+    with cluster:
+        yield cluster
 
 
 def _task(spec: RunSpec, out, checkpoint_every: int, queue_name: str | None,
@@ -187,9 +213,16 @@ def _run_on(client, specs, out, checkpoint_every, progress, keep_packings):
     ]
     try:
         return _collect(client, futures, specs, queue, progress)
+    except KeyboardInterrupt:
+        # the interrupted wait leaves Dask's own tasks and the closing workers
+        # complaining on the log; the command says what happened in one line
+        for name in ("asyncio", "distributed", "tornado"):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+        client.cancel(futures, force=True)
+        raise
     except BaseException:
-        # Ctrl-C or a failed run: stop the others at once (on a shared cluster
-        # too); their checkpoints stay on disk for a rerun to continue from
+        # a failed run: stop the others at once (on a shared cluster too);
+        # their checkpoints stay on disk for a rerun to continue from
         client.cancel(futures, force=True)
         raise
 

@@ -134,7 +134,7 @@ def test_not_a_detection_table(tmp_path, capsys):
     f = tmp_path / "x.disks.csv"
     f.write_text("a,b\n1,2\n")
     rc, _, err = run_cli([f], capsys)
-    assert rc == 2
+    assert rc == 1  # a file that cannot be read as a table: exit 1
     line = error_line(err)
     assert "not a detection table" in line and "x_mm" in line
 
@@ -143,7 +143,7 @@ def test_garbage_gsd(tmp_path, capsys):
     f = tmp_path / "x.gsd"
     f.write_bytes(b"this is not a gsd file" * 10)
     rc, _, err = run_cli([f], capsys)
-    assert rc == 2
+    assert rc == 1  # not a trajectory: exit 1
     assert "x.gsd" in error_line(err)
 
 
@@ -164,7 +164,7 @@ def test_mismatched_units(data, tmp_path, capsys):
     side["dpi"] = 600.0  # the scan is 300 dpi
     table.with_suffix("").with_suffix(".json").write_text(json.dumps(side))
     rc, _, err = run_cli([table, "--out", tmp_path / "o"], capsys)
-    assert rc == 2
+    assert rc == 1  # table and sidecar do not belong together: exit 1
     line = error_line(err)
     assert "mismatched units" in line and "dpi = 600" in line
 

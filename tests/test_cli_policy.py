@@ -1,0 +1,309 @@
+"""One error policy for detect, simulate and compare (compare.command_line; issue 14).
+
+Every run ends with exit 0, 1, 2 or 130 and never with a bare traceback:
+random argument vectors and malformed files (Hypothesis), outputs that cannot
+be written, an output directory in use, internal errors, Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import io
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from compare import cli as compare_cli
+from compare.command_line import LOCK_NAME, OutputLock, prepare_output_dir
+from granular import cli as simulate_cli
+from imaging import cli as detect_cli
+
+ROOT = Path(__file__).resolve().parents[1]
+SCAN = ROOT / "fixtures" / "scans" / "dark_5mm_600dpi.png"
+EXITS = {0, 1, 2, 130}
+MAIN = {"detect": detect_cli.main, "simulate": simulate_cli.main, "compare": compare_cli.main}
+#: Disks per simulated run in these tests: just above the fewest the spec 5 region needs.
+N_SMALL = 430
+
+
+def _call(prog: str, argv: list[str]) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = MAIN[prog]([str(a) for a in argv])
+    return code, out.getvalue(), err.getvalue()
+
+
+# --------------------------------------------------------------------------
+# malformed files, made once per session
+# --------------------------------------------------------------------------
+@pytest.fixture(scope="session")
+def bad_files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("bad")
+    png = SCAN.read_bytes()
+    files = {
+        "empty.png": b"",
+        "garbage.png": b"\x89PNG\r\n\x1a\n" + bytes(range(256)) * 4,
+        "truncated.png": png[: len(png) // 3],
+        "text.tif": b"not a tiff at all\n",
+        "empty.disks.csv": b"",
+        "garbage.disks.csv": b"\x00\x01\x02,\n\xff\xfe",
+        "columns.disks.csv": b"a,b,c\n1,2,3\n",
+        "nan.disks.csv": b"x_px,y_px,r_px,x_mm,y_mm,d_mm,score,edge\nnan,1,1,1,1,1,1,false\n",
+        "garbage.gsd": b"GSD?" + bytes(200),
+        "empty.gsd": b"",
+        "bad.json": b"{not json",
+    }
+    for name, data in files.items():
+        (d / name).write_bytes(data)
+    # a well-formed table whose sidecar is not JSON
+    (d / "nosidecar.disks.csv").write_text(
+        "x_px,y_px,r_px,x_mm,y_mm,d_mm,score,edge\n" + "".join(
+            f"{10 * i},{10 * j},4,{i},{j},0.8,1,false\n" for i in range(10) for j in range(10)))
+    (d / "nosidecar.json").write_bytes(b"[1, 2")
+    shutil.copy(SCAN, d / "scan.png")
+    (d / "adir").mkdir()
+    (d / "afile").write_text("a file where a directory is expected\n")
+    return d
+
+
+def _token(bad: Path):
+    """Strategy of one command-line token: option values, paths, junk."""
+    paths = [str(p) for p in sorted(bad.iterdir())] + [str(bad / "missing.png"),
+                                                     str(bad / "afile" / "sub")]
+    junk = ["", "-", "--", "x", "-1", "0", "1e999", "nan", "3.5", "0,1,2", "1,2,3,4",
+            "2@0.03", "@", "é", "../", "--help"]
+    return st.sampled_from(paths + junk)
+
+
+OPTIONS = {
+    "detect": ["--dpi", "--diameter-mm", "--region", "--polarity", "--out"],
+    "simulate": ["--taps", "--xi", "--schedule", "--match-density", "--tolerance", "--n",
+                 "--seed", "--material", "--save-every", "--checkpoint-every", "--runs",
+                 "--workers", "--scheduler-address", "--scheduler-file", "--out"],
+    "compare": ["--taps", "--region", "--min-cells", "--permutations", "--seed", "--out"],
+}
+
+
+def _argv(prog: str, bad: Path, base: list[str]):
+    """Random tokens, or a valid command line with random additions (reaches real work)."""
+    opt = st.tuples(st.sampled_from(OPTIONS[prog]), _token(bad)).map(list)
+    flag = st.sampled_from(["--quiet", "--no-progress", "--no-figures", "--overwrite",
+                            "--bogus"]).map(lambda f: [f])
+    pieces = st.lists(st.one_of(opt, flag, _token(bad).map(lambda t: [t])), max_size=4)
+    tokens = pieces.map(lambda ps: [t for p in ps for t in p])
+    return st.one_of(tokens, tokens.map(lambda extra: [*base, *extra]))
+
+
+def _bounded(prog: str, argv: list[str], out: Path) -> list[str]:
+    """Keep every run cheap: a small system and few taps for simulate, a fresh --out."""
+    if prog == "simulate":
+        mode = ["--match-density", "0.5", "--max-attempts", "1"] if "--match-density" in argv \
+            else ["--taps", "1"]
+        if any(a in argv for a in ("--taps", "--schedule")):
+            mode = []
+        argv = [*argv, *mode, "--n", str(N_SMALL), "--no-progress"]
+    return [*argv, "--out", str(out)]
+
+
+@pytest.mark.parametrize("prog", ["detect", "simulate", "compare"])
+def test_random_arguments_and_malformed_files_never_end_in_a_traceback(prog, bad_files,
+                                                                      compare_inputs):
+    base = {"detect": [str(bad_files / "scan.png")],
+            "simulate": ["--taps", "1"],
+            "compare": [str(compare_inputs["table"]), str(compare_inputs["gsd"][0]),
+                        "--no-figures", "--permutations", "9"]}[prog]
+    outs = Path(tempfile.mkdtemp(prefix=f"hyp-{prog}-"))
+    counter = iter(range(10**6))
+    codes: list[int] = []
+
+    @settings(max_examples=30, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.too_slow])
+    @given(argv=_argv(prog, bad_files, base))
+    def check(argv):
+        args = _bounded(prog, argv, outs / f"o{next(counter)}")
+        code, out, err = _call(prog, args)
+        codes.append(code)
+        assert code in EXITS, (args, code, err)
+        assert "Traceback" not in out + err, (args, err)
+        if code == 2:
+            assert f"{prog}: error:" in err, (args, err)
+            # one sentence after the usage line
+            errors = [ln for ln in err.splitlines() if ln.startswith(f"{prog}: error:")]
+            assert len(errors) == 1, (args, err)
+
+    check()
+    shutil.rmtree(outs, ignore_errors=True)
+    print(prog, sorted(collections.Counter(codes).items()))
+    assert len(set(codes)) > 1  # the draws reach past the argument parser
+
+
+# --------------------------------------------------------------------------
+# outputs that cannot be written, a directory in use, internal errors
+# --------------------------------------------------------------------------
+def _prog_args(prog: str, bad: Path) -> list[str]:
+    return {"detect": [bad / "scan.png", "--diameter-mm", "5"],
+            "simulate": ["--taps", "1", "--n", N_SMALL, "--no-progress"],
+            "compare": [bad / "nosidecar.disks.csv", "--region", "2,7,2,7"]}[prog]
+
+
+@pytest.mark.parametrize("prog", ["detect", "simulate", "compare"])
+@pytest.mark.parametrize("where", ["afile", "afile/sub", "/proc/version/out"])
+def test_an_output_that_cannot_be_written_exits_1_before_any_work(prog, where, bad_files):
+    out = Path(where) if where.startswith("/") else bad_files / where
+    code, stdout, err = _call(prog, [*_prog_args(prog, bad_files), "--out", out])
+    assert code == 1, err
+    line = err.strip().splitlines()[-1]
+    assert line.startswith(f"{prog}: error: cannot write to --out {out}") and line.endswith(".")
+    assert "Traceback" not in err and stdout == ""
+
+
+def test_prepare_output_dir_creates_and_checks(tmp_path):
+    out = prepare_output_dir(tmp_path / "a" / "b")
+    assert out.is_dir() and list(out.iterdir()) == []  # the write test leaves nothing
+
+
+@pytest.mark.parametrize("prog", ["detect", "simulate", "compare"])
+def test_a_second_writer_fails_at_once_naming_the_first(prog, bad_files, tmp_path):
+    out = tmp_path / "busy"
+    out.mkdir()
+    (out / "keep.txt").write_text("earlier result\n")
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        lock = {"pid": holder.pid, "host": os.uname().nodename, "prog": "simulate",
+                "command": ["simulate", "--seed", "1"], "started": "now"}
+        (out / LOCK_NAME).write_text(json.dumps(lock))
+        t0 = time.monotonic()
+        code, _, err = _call(prog, [*_prog_args(prog, bad_files), "--out", out])
+        assert code == 1 and time.monotonic() - t0 < 30
+        assert f"is in use by 'simulate --seed 1' (pid {holder.pid}" in err
+        assert sorted(p.name for p in out.iterdir()) == [LOCK_NAME, "keep.txt"]  # nothing lost
+    finally:
+        holder.kill()
+        holder.wait()
+    # the holder is gone: its lock is stale and the next command takes it over
+    code, _, err = _call(prog, [*_prog_args(prog, bad_files), "--out", out])
+    assert code in (0, 1) and "in use" not in err, err
+    assert not (out / LOCK_NAME).exists()  # released at the end
+
+
+def test_lock_is_exclusive_within_one_process(tmp_path):
+    with OutputLock(tmp_path, "test"):
+        with pytest.raises(Exception, match="in use by"):
+            OutputLock(tmp_path, "test").acquire()
+    OutputLock(tmp_path, "test").acquire().release()
+
+
+def test_an_internal_error_prints_one_sentence_and_saves_the_traceback(bad_files, tmp_path,
+                                                                       monkeypatch):
+    def boom(*args, **kwargs):
+        raise RuntimeError("an unexpected failure deep inside")
+
+    monkeypatch.setattr(detect_cli, "measure_scan", boom)
+    out = tmp_path / "o"
+    code, _, err = _call("detect", [bad_files / "scan.png", "--out", out])
+    assert code == 1 and "Traceback" not in err
+    line = err.strip().splitlines()[-1]
+    assert "internal error (RuntimeError: an unexpected failure deep inside)" in line
+    saved = Path(line.split("the full traceback is in ")[1].split(";")[0])
+    assert saved.parent == out and "Traceback" in saved.read_text()
+    assert "boom" in saved.read_text()
+
+
+# --------------------------------------------------------------------------
+# Ctrl-C and kills at a random moment after the first checkpoint
+# --------------------------------------------------------------------------
+INTERRUPT_ARGS = ["--schedule", "4@0.03,8@0.007", "--material", "B", "--n", "600", "--seed",
+                  "3", "--checkpoint-every", "2", "--no-progress"]
+
+
+def _simulate(out: Path, *extra) -> list[str]:
+    return [sys.executable, "-m", "granular.cli", *INTERRUPT_ARGS, *extra, "--out", str(out)]
+
+
+def _reproducible(out: Path) -> dict:
+    """Every output file but the wall-clock ones; simulate.json without its command line."""
+    files = {}
+    for p in sorted(out.iterdir()):
+        if "timing" in p.name:
+            continue
+        if p.name == "simulate.json":
+            meta = json.loads(p.read_text())
+            meta.pop("command")
+            files[p.name] = meta
+        else:
+            files[p.name] = p.read_bytes()
+    return files
+
+
+def _stop_after_first_checkpoint(proc, out: Path, sig, delay: float) -> bool:
+    ckpt = sorted(out.glob("run*.checkpoint.npz"))
+    deadline = time.monotonic() + 180
+    while not ckpt and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.005)
+        ckpt = sorted(out.glob("run*.checkpoint.npz"))
+    time.sleep(delay)
+    if proc.poll() is not None:
+        return False
+    proc.send_signal(sig)
+    return True
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref")
+    subprocess.run(_simulate(out), check=True, capture_output=True, timeout=600)
+    return _reproducible(out)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "kill"])
+def test_interrupt_at_a_random_moment_then_rerun_gives_every_file_byte_for_byte(
+        sig, uninterrupted, tmp_path):
+    rng = np.random.default_rng(14 + int(sig))
+    for attempt in range(5):  # a delay past the end of the run is drawn again, shorter
+        out = tmp_path / f"run{attempt}"
+        proc = subprocess.Popen(_simulate(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True)
+        stopped = _stop_after_first_checkpoint(proc, out, sig, rng.uniform(0, 0.4 / (attempt + 1)))
+        _, err = proc.communicate(timeout=120)
+        if stopped:
+            break
+    assert stopped, "the run always finished before it could be interrupted"
+    if sig == signal.SIGINT:
+        assert proc.returncode == 130, err
+        assert "simulate: interrupted; the finished runs and the checkpoints" in err
+        assert "rerun the same command to resume" in err and "Traceback" not in err
+    assert not (out / LOCK_NAME).exists() or sig == signal.SIGKILL
+    done = subprocess.run(_simulate(out), capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert _reproducible(out) == uninterrupted
+
+
+def test_ctrl_c_stops_the_dask_workers_and_keeps_the_checkpoints(tmp_path):
+    out = tmp_path / "ens"
+    args = _simulate(out, "--runs", "2", "--workers", "2")
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    stopped = _stop_after_first_checkpoint(proc, out, signal.SIGINT, 0.05)
+    if stopped:
+        os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C reaches the whole group
+    try:
+        _, err = proc.communicate(timeout=60)  # the workers do not run on to the end
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert stopped, "the ensemble finished before it could be interrupted"
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "rerun the same command to resume" in err
+    assert list(out.glob("run*.checkpoint.npz")) or list(out.glob("run*.json"))
