@@ -77,7 +77,11 @@ first-pass circles' insides are compared with the ring just outside them.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
+import tempfile
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -94,6 +98,9 @@ from imaging._pairs import drop_later_of_pairs
 from imaging._refine_kernel import OK, PHI_TABLE, measure_rims, refine_circles
 from imaging.units import check_dpi
 from imaging.units import px_per_mm as px_per_mm_at
+
+#: TIFF tag of the horizontal resolution (TIFF 6.0, tag 282).
+TIFF_X_RESOLUTION = 282
 
 __all__ = [
     "DetectorParams",
@@ -149,21 +156,91 @@ def read_scan(path: str | os.PathLike) -> np.ndarray:
         If the file does not exist, cannot be decoded as an image, or is empty.
     """
     path = os.fspath(path)
+    if os.path.isdir(path):
+        raise ValueError(f"{path}: is a directory, not an image file.")
     if not os.path.isfile(path):
         raise ValueError(f"{path}: no such file.")
     if os.path.getsize(path) == 0:
         raise ValueError(f"{path}: the file is empty (0 bytes).")
-    img = cv2.imread(path, cv2.IMREAD_ANYDEPTH | cv2.IMREAD_ANYCOLOR)
+    _check_header(path)
+    with _c_stderr_captured() as said:
+        try:
+            img = cv2.imread(path, cv2.IMREAD_ANYDEPTH | cv2.IMREAD_ANYCOLOR)
+        except cv2.error as exc:
+            img, failure = None, " ".join(str(exc).split())
+        else:
+            failure = None
+    codec = " ".join(said.text.split())  # e.g. "libpng error: Not enough image data"
     if img is None:
-        raise ValueError(f"{path}: not a readable image (expected TIFF, PNG or JPEG).")
+        why = f" ({codec or failure})" if (codec or failure) else ""
+        raise ValueError(f"{path}: not a readable image (expected TIFF, PNG or JPEG){why}.")
     return as_grey(img, name=path)
+
+
+class _Captured:
+    text = ""
+
+
+@contextlib.contextmanager
+def _c_stderr_captured():
+    """Collect what C libraries (libpng, libtiff) print on file descriptor 2 meanwhile.
+
+    The image codecs inside OpenCV report a damaged file on the process's
+    stderr, behind Python's back; the reader turns that into its own sentence
+    instead of a stray line.
+    """
+    out = _Captured()
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield out
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            out.text = tmp.read().decode("utf-8", "replace")
+
+
+def _check_header(path: str) -> None:
+    """Refuse, before any decoding, an image too large for OpenCV or a corrupt PNG.
+
+    OpenCV stops at ``MAX_IMAGE_PIXELS`` with a raw ``cv2.error``, and libpng
+    prints its own error line for a damaged PNG; both become one sentence
+    here. Pillow reads only the header for the size, and checks a PNG's chunk
+    checksums without decoding the pixels.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+        guard, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None  # header only: no bomb
+        try:
+            with Image.open(path) as im:
+                width, height = im.size
+                if width * height > config.MAX_IMAGE_PIXELS:
+                    raise ValueError(
+                        f"{path}: the image is {width} x {height} px "
+                        f"({width * height / 1e9:.2f} gigapixels), above the "
+                        f"{config.MAX_IMAGE_PIXELS / 1e9:.2f}-gigapixel limit of the image "
+                        "reader; crop it or scan at a lower dpi.")
+                if im.format == "PNG":
+                    im.verify()
+        except (OSError, UnidentifiedImageError, SyntaxError):
+            if path.lower().endswith(".png"):
+                raise ValueError(f"{path}: not a readable image (a damaged or truncated PNG)."
+                                 ) from None
+            # not an image Pillow knows; OpenCV may still read it
+        finally:
+            Image.MAX_IMAGE_PIXELS = guard
 
 
 def file_dpi(path: str | os.PathLike) -> float | None:
     """Resolution recorded in an image file's header (PNG pHYs, TIFF, JPEG JFIF), or None.
 
-    Scanners write it; a file without one gives None. PNG stores pixels per
-    metre as an integer, so values within 0.01 of a whole dpi are rounded.
+    Scanners write it; a file without one gives None, and so does a value below
+    the lowest scanner resolution (``config.DPI_RANGE``: a TIFF without
+    resolution tags reads as 1 dpi). PNG stores pixels per metre as an
+    integer, so values within 0.01 of a whole dpi are rounded.
 
     Raises
     ------
@@ -174,14 +251,16 @@ def file_dpi(path: str | os.PathLike) -> float | None:
     try:
         with Image.open(path) as im:
             dpi = im.info.get("dpi")
-    except (OSError, UnidentifiedImageError):
+            if im.format == "TIFF" and TIFF_X_RESOLUTION not in getattr(im, "tag_v2", {}):
+                dpi = None  # Pillow reports (1, 1) for a TIFF without resolution tags
+    except (OSError, UnidentifiedImageError, Image.DecompressionBombError):
         return None
     if not dpi:
         return None
     vals = [float(v) for v in (dpi if isinstance(dpi, (tuple, list)) else (dpi, dpi))][:2]
     vals = [round(v) if abs(v - round(v)) < 0.01 else v for v in vals]
-    if not all(np.isfinite(v) and v > 0 for v in vals):
-        return None
+    if not all(np.isfinite(v) and v >= config.DPI_RANGE[0] for v in vals):
+        return None  # a resolution no scanner has (0, 1 dpi) records no scale
     if abs(vals[0] - vals[-1]) > 1e-3 * vals[0]:
         raise ValueError(
             f"{os.fspath(path)}: the file records x and y resolutions {vals[0]:g} and "

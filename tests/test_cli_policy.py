@@ -14,21 +14,25 @@ import json
 import os
 import shutil
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
 import time
+import zlib
 from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from PIL import Image
 
 from compare import cli as compare_cli
 from compare.command_line import LOCK_NAME, OutputLock, prepare_output_dir
 from granular import cli as simulate_cli
 from imaging import cli as detect_cli
+from imaging.detect import file_dpi, read_scan
 
 ROOT = Path(__file__).resolve().parents[1]
 SCAN = ROOT / "fixtures" / "scans" / "dark_5mm_600dpi.png"
@@ -307,3 +311,45 @@ def test_ctrl_c_stops_the_dask_workers_and_keeps_the_checkpoints(tmp_path):
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "rerun the same command to resume" in err
     assert list(out.glob("run*.checkpoint.npz")) or list(out.glob("run*.json"))
+
+
+# --------------------------------------------------------------------------
+# images the reader refuses in one sentence, and a TIFF without resolution tags
+# --------------------------------------------------------------------------
+def _png(width: int, height: int, data: bytes) -> bytes:
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return (struct.pack(">I", len(body)) + kind + body
+                + struct.pack(">I", zlib.crc32(kind + body) & 0xFFFFFFFF))
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(data))
+            + chunk(b"IEND", b""))
+
+
+@pytest.mark.parametrize(("name", "content", "fragment"), [
+    ("huge.png", _png(40000, 40000, b"\0" * 64), "above the 1.07-gigapixel limit"),
+    ("truncated.png", _png(100, 100, b"\0" * 50), "libpng error: Not enough image data"),
+])
+def test_detect_refuses_an_unreadable_image_in_one_sentence_without_stray_lines(
+        tmp_path, capfd, name, content, fragment):
+    (tmp_path / name).write_bytes(content)
+    code = detect_cli.main([str(tmp_path / name), "--out", str(tmp_path / "o"), "--no-progress"])
+    err = capfd.readouterr().err  # file descriptor 2: what C libraries print, too
+    assert code == 1
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith(f"detect: error: {tmp_path / name}"), err
+    assert fragment in lines[0]
+
+
+def test_a_tiff_without_resolution_tags_gets_the_default_dpi(tmp_path):
+    grey = read_scan(SCAN)
+    Image.fromarray(grey).save(tmp_path / "nodpi.tif")  # Pillow reads it back as "1 dpi"
+    assert Image.open(tmp_path / "nodpi.tif").info.get("dpi") == (1, 1)
+    assert file_dpi(tmp_path / "nodpi.tif") is None
+    Image.fromarray(grey).save(tmp_path / "dpi.tif", dpi=(600, 600))
+    assert file_dpi(tmp_path / "dpi.tif") == 600.0
+    code, _, err = _call("detect", [tmp_path / "nodpi.tif", "--diameter-mm", "5",
+                                      "--out", tmp_path / "o"])
+    assert code == 0, err
+    meta = json.loads((tmp_path / "o" / "nodpi.json").read_text())
+    assert meta["dpi"] == 600.0 and meta["dpi_source"] == "default"
