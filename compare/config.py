@@ -96,12 +96,19 @@ ZETA_PENTAGON: float = 5.0 / math.pi * math.tan(math.pi / 5.0)
 
 
 # --------------------------------------------------------------------------
-# Cell exclusion (spec §6)
+# Which cells count (spec §6), both sides
 # --------------------------------------------------------------------------
-#: Experiments: cells of disks closer than this many diameters to the edge of
-#: the measuring region are excluded (spec §6: "cells of disks within 2 d of the
-#: region's edge"). Multiply by the disk diameter to get `exclude_within`.
-EXPERIMENT_EXCLUDE_DIAMETERS: float = 2.0
+#: The cells counted in P(ζ) are those of the disks whose centres lie in the
+#: measuring region R whose ρ is reported (spec §5), on a scan and on a
+#: simulated strip alike, so that ρ and P(ζ) describe the same disks (the
+#: original SPEC §6: "the cells of the disks whose centres lie in the measuring
+#: region R"). This is the one edge margin, in disk diameters, that a counted
+#: centre keeps from R's edge on both sides: 0, because R itself keeps
+#: ``REGION_MARGIN_D`` = 3 d from every boundary of the packing, so its cells are
+#: determined by the data (SPEC §6). A simulated R spans the whole period in x
+#: (x-periodic), so the margin only acts in y there. Multiply by the disk
+#: diameter to get ``VoronoiCells(exclude_within=...)``.
+CELL_REGION_MARGIN_D: float = 0.0
 
 
 # --------------------------------------------------------------------------
@@ -151,7 +158,11 @@ BOX_PAD_SPACINGS: float = 2.0
 # --------------------------------------------------------------------------
 #: Default bin width of P(ζ) **(ours)**: 0.005 resolves the class edges of
 #: Table 1 (the narrowest classes, G3-G5, are 0.005 wide) and matches the
-#: resolution of the paper's Figs. 2-6.
+#: resolution of the paper's Figs. 2-6. The bins lie on a grid from 1.0, and
+#: every class edge is a bin edge: the edges 1.125 ... 1.250 lie on the grid,
+#: and the G1/G2 edge 1.108 is inserted, splitting [1.105, 1.110) into
+#: [1.105, 1.108) and [1.108, 1.110) (``compare.zeta.zeta_bin_edges``), so that
+#: no bin straddles two classes.
 ZETA_BIN_WIDTH: float = 0.005
 
 #: Default ζ range of P(ζ) **(ours)**: ζ >= 1 always (isoperimetric inequality)
@@ -396,10 +407,11 @@ PNG_DPI: int = 200
 #: ζ range shown in P(ζ) plots (paper Figs. 2-6 show 1.08-1.35; the
 #: distributions vanish above ~1.30, paper §3).
 ZETA_PLOT_RANGE: tuple[float, float] = (1.08, 1.40)
-#: Bin width of P(ζ) curves in figures **(ours)**: twice the analysis bin
-#: (``compare.config.ZETA_BIN_WIDTH`` = 0.005) so that curves of ~1000 cells
-#: are not dominated by counting noise; the statistics use the raw values.
-ZETA_PLOT_BIN_WIDTH: float = 0.01
+#: Bin width of P(ζ) curves in figures **(ours)**: the analysis bin
+#: (``ZETA_BIN_WIDTH`` = 0.005) on the same grid, so that the narrowest classes
+#: of paper Table 1 (G3-G5, 0.005 wide) are resolved and every class edge
+#: (``ZETA_CLASS_EDGES``) is a bin edge (``compare.zeta.zeta_bin_edges``).
+ZETA_PLOT_BIN_WIDTH: float = 0.005
 #: Side of the crop of the detection overlay check, in disk diameters **(ours)**:
 #: 12 d shows ~100 disks, each large enough to judge the fitted circle.
 OVERLAY_CROP_D: float = 12.0

@@ -11,7 +11,13 @@ from numpy.typing import ArrayLike
 
 from compare import config
 
-__all__ = ["ZetaDistribution", "zeta_class", "zeta_class_labels", "zeta_distribution"]
+__all__ = [
+    "ZetaDistribution",
+    "zeta_bin_edges",
+    "zeta_class",
+    "zeta_class_labels",
+    "zeta_distribution",
+]
 
 
 def _as_zeta(zeta: ArrayLike) -> np.ndarray:
@@ -113,16 +119,62 @@ class ZetaDistribution:
         )
 
 
+def zeta_bin_edges(lo: float, hi: float, width: float = config.ZETA_BIN_WIDTH) -> np.ndarray:
+    """Bin edges of P(ζ) on the grid 1.0 + k · ``width``, with every class edge inserted.
+
+    Parameters
+    ----------
+    lo, hi : float
+        ζ range to cover (dimensionless); the edges run from the grid point at
+        or below ``lo`` to the one at or above ``hi``.
+    width : float
+        Grid spacing in ζ (default ``config.ZETA_BIN_WIDTH`` = 0.005).
+
+    Returns
+    -------
+    ndarray, shape (B + 1,)
+        Increasing edges. Every edge of paper Table 1
+        (``config.ZETA_CLASS_EDGES``) inside the range is an edge, exactly:
+        grid points within 10⁻⁹ of a class edge are replaced by it, and a class
+        edge off the grid (1.108 with width 0.005) splits its grid bin. So no
+        bin straddles two classes, and a value on an edge falls into the upper
+        class's bin, as in :func:`zeta_class` (bins are half-open).
+
+    Examples
+    --------
+    >>> e = zeta_bin_edges(1.10, 1.13)
+    >>> [round(float(v), 3) for v in e]
+    [1.1, 1.105, 1.108, 1.11, 1.115, 1.12, 1.125, 1.13]
+    """
+    lo, hi, w = float(lo), float(hi), float(width)
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise ValueError(f"the ζ range must be finite with lo < hi, got ({lo!r}, {hi!r}).")
+    if not (math.isfinite(w) and w > 0):
+        raise ValueError(f"the bin width must be a positive number, got {width!r}.")
+    k0 = math.floor((lo - 1.0) / w + 1e-9)
+    k1 = math.ceil((hi - 1.0) / w - 1e-9)
+    grid = 1.0 + w * np.arange(k0, max(k1, k0 + 1) + 1)
+    tol = 1e-9
+    out = list(grid)
+    for e in config.ZETA_CLASS_EDGES:
+        if not grid[0] < e < grid[-1]:
+            continue
+        near = np.flatnonzero(np.abs(grid - e) <= tol)
+        if near.size:
+            out[int(near[0])] = e
+        else:
+            out.append(e)
+    return np.array(sorted(out))
+
+
 def _default_edges(z: np.ndarray) -> np.ndarray:
-    w = config.ZETA_BIN_WIDTH
     lo, hi = config.ZETA_HIST_RANGE
     if z.size:
-        lo = min(lo, math.floor(float(z.min()) / w) * w)
-        hi = max(hi, math.ceil(float(z.max()) / w) * w)
-    nb = max(1, round((hi - lo) / w))
-    edges = lo + w * np.arange(nb + 1)
-    if edges[-1] < hi or (z.size and edges[-1] < z.max()):
-        edges = np.append(edges, edges[-1] + w)
+        lo = min(lo, float(z.min()))
+        hi = max(hi, float(z.max()))
+    edges = zeta_bin_edges(lo, hi)
+    if z.size and edges[-1] < z.max():  # round-off at the top grid point
+        edges = np.append(edges, edges[-1] + config.ZETA_BIN_WIDTH)
     return edges
 
 
@@ -139,8 +191,10 @@ def zeta_distribution(
         Shape factors (dimensionless), any shape; NaN (excluded cells) are dropped.
     bins : int or array_like or None
         ``None`` (default): bins of width ``config.ZETA_BIN_WIDTH`` (0.005) on a
-        fixed grid from 1.0, covering ``config.ZETA_HIST_RANGE`` and extended to
-        every value, so distributions of different packings share their bins.
+        fixed grid from 1.0 with every class edge of paper Table 1 a bin edge
+        (:func:`zeta_bin_edges`), covering ``config.ZETA_HIST_RANGE`` and
+        extended to every value, so distributions of different packings share
+        their bins.
         An int: that many equal bins over ``range`` (default: min..max of the
         data). An array: the bin edges (increasing).
     range : (float, float), optional

@@ -403,8 +403,39 @@ def test_region_in_a_periodic_box_wraps_in_x():
     np.testing.assert_array_equal(seam.valid, free.valid & ins)
 
 
-def test_experiment_exclusion_width_constant():
-    assert config.EXPERIMENT_EXCLUDE_DIAMETERS == 2.0
+def test_region_with_margin_in_a_periodic_box():
+    """Region and margin together with a period: the margin acts across the seam in x.
+
+    The rule of spec §6 on a simulated strip (R spans the period, so only y is
+    bounded) and on a narrower x-range straddling x = 0 = L.
+    """
+    rng = np.random.default_rng(21)
+    pts = rng.random((700, 2))
+    free = compare.VoronoiCells(pts, period=1.0)
+    w = 0.05
+    strip = compare.VoronoiCells(pts, period=1.0, region=(0.0, 1.0, 0.2, 0.8),
+                                 exclude_within=w)
+    x, y = pts.T
+    iny = (y >= 0.2 + w) & (y <= 0.8 - w)
+    np.testing.assert_array_equal(strip.valid, free.valid & iny)  # no margin at x = 0, L
+    seam = compare.VoronoiCells(pts, period=1.0, region=(0.8, 1.2, 0.0, 1.0),
+                                exclude_within=w)
+    dx = np.mod(x - 0.8, 1.0)  # distance along x from the region's left edge, wrapped
+    inx = (dx >= w) & (dx <= 0.4 - w) & (y >= w) & (y <= 1.0 - w)
+    np.testing.assert_array_equal(seam.valid, free.valid & inx)
+    assert (seam.status[free.valid & ~inx] == CellStatus.REGION).all()
+    # the region does not change the cells that stay valid
+    np.testing.assert_array_equal(seam.zeta[seam.valid], free.zeta[seam.valid])
+
+
+def test_one_cell_margin_for_both_sides():
+    """One margin for scans and simulations (spec §6): the cells of the centres in R.
+
+    Replaces the scan-only constant EXPERIMENT_EXCLUDE_DIAMETERS = 2 (a 2 d margin
+    that simulations did not have): R already keeps 3 d from every boundary.
+    """
+    assert config.CELL_REGION_MARGIN_D == 0.0
+    assert not hasattr(config, "EXPERIMENT_EXCLUDE_DIAMETERS")
 
 
 # --------------------------------------------------------------------------

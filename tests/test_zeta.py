@@ -70,11 +70,14 @@ def test_distribution_integrates_to_one_and_drops_nan():
     assert d.counts.sum() == n_finite
     assert d.n_outside == 0
     assert d.integral() == pytest.approx(1.0, abs=1e-12)
-    # fixed grid of width 0.005 starting at 1.0 (comparable between packings)
-    np.testing.assert_allclose(np.diff(d.edges), config.ZETA_BIN_WIDTH, rtol=1e-9)
+    # fixed grid of width 0.005 starting at 1.0 (comparable between packings),
+    # plus the G1/G2 class edge 1.108, which is off that grid and splits one bin
+    # (was: a pure 0.005 grid, whose bin [1.105, 1.110) mixed G1 and G2 cells)
     assert d.edges[0] == pytest.approx(1.0)
-    assert ((d.edges - 1.0) / config.ZETA_BIN_WIDTH) == pytest.approx(
-        np.round((d.edges - 1.0) / config.ZETA_BIN_WIDTH), abs=1e-9)
+    on_grid = np.isclose((d.edges - 1.0) / config.ZETA_BIN_WIDTH,
+                         np.round((d.edges - 1.0) / config.ZETA_BIN_WIDTH), atol=1e-9)
+    np.testing.assert_array_equal(d.edges[~on_grid], [1.108])
+    np.testing.assert_allclose(np.diff(d.edges[on_grid]), config.ZETA_BIN_WIDTH, rtol=1e-9)
     np.testing.assert_allclose(d.centers, 0.5 * (d.edges[1:] + d.edges[:-1]))
     # the same density as numpy's
     ref, _ = np.histogram(z[np.isfinite(z)], bins=d.edges, density=True)
@@ -82,6 +85,26 @@ def test_distribution_integrates_to_one_and_drops_nan():
     df = d.to_dataframe()
     assert list(df.columns) == ["zeta_lo", "zeta_hi", "zeta", "count", "density"]
     assert len(df) == len(d.counts)
+
+
+@pytest.mark.parametrize("width", [config.ZETA_BIN_WIDTH, config.ZETA_PLOT_BIN_WIDTH, 0.01])
+def test_bins_never_straddle_a_class_edge(width):
+    """Every class edge of paper Table 1 is a bin edge, so each bin holds one class."""
+    edges = compare.zeta.zeta_bin_edges(1.0, 1.5, width)
+    for e in config.ZETA_CLASS_EDGES:
+        assert e in edges  # exactly, not to round-off
+    # the class of a bin's left edge is the class of every value inside it
+    lo, hi = edges[:-1], edges[1:]
+    inner = lo + 0.999999 * (hi - lo)
+    np.testing.assert_array_equal(compare.zeta_class(lo), compare.zeta_class(inner))
+    # a value on an edge falls into the bin that starts there (half-open, as the classes)
+    d = compare.zeta_distribution(np.array(config.ZETA_CLASS_EDGES), bins=edges)
+    starts = np.flatnonzero(d.counts)
+    np.testing.assert_allclose(edges[starts], config.ZETA_CLASS_EDGES)
+    # G3-G5 (0.005 wide) are resolved: at least one bin each at the analysis width
+    if width <= 0.005:
+        cls = compare.zeta_class(lo)
+        assert all((cls == k).sum() >= 1 for k in (3, 4, 5))
 
 
 def test_default_bins_extend_to_outliers():
