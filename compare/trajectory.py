@@ -36,6 +36,7 @@ interrupted run therefore never leaves a file named like a finished trajectory.
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -330,8 +331,11 @@ def read_trajectory(path: str | os.PathLike, *, label: str | None = None) -> lis
         d, ``period`` = box width L, ``frame`` = tap, ``rho`` as logged,
         ``bed_x`` the bed disks, and ``meta`` with ``xi``, ``attempt``,
         ``events``, ``material`` (its name), ``material_params`` (ε0, μ, β0,
-        v0, q), ``seed``, ``run_index``, ``protocol`` and ``params`` (the
-        run's full parameter set, from frame 0).
+        v0, q), ``seed``, ``run_index``, ``protocol`` (``_protocol``: a
+        density-matching run's packing is "matched" only when its ρ is within
+        the run's tolerance of the target, else "not matched (target ρ = … ± …,
+        closest ρ …)" with the closest ρ over the file's frames) and
+        ``params`` (the run's full parameter set, from frame 0).
 
     Raises
     ------
@@ -351,7 +355,9 @@ def read_trajectory(path: str | os.PathLike, *, label: str | None = None) -> lis
             params = json.loads(_untext(fl.read_chunk(frame=0, name=key)))
     prefix = label or path.stem
     with gsd.hoomd.open(path, "r") as traj:
-        return [_packing_from_frame(frame, path, params, prefix) for frame in traj]
+        packings = [_packing_from_frame(frame, path, params, prefix) for frame in traj]
+    _label_protocols(packings, params)
+    return packings
 
 
 def _packing_from_frame(frame, path, params, prefix) -> Packing:
@@ -387,7 +393,6 @@ def _packing_from_frame(frame, path, params, prefix) -> Packing:
             "xi": float(log[LOG_PREFIX + "xi"][0]),
             "material": material["name"],
             "material_params": material,
-            "protocol": _protocol(params),
             "run_index": int(log[LOG_PREFIX + "run_index"][0]),
             "seed": int(log[LOG_PREFIX + "seed"][0]),
             "attempt": int(log[LOG_PREFIX + "attempt"][0]) if LOG_PREFIX + "attempt" in log else 0,
@@ -397,15 +402,66 @@ def _packing_from_frame(frame, path, params, prefix) -> Packing:
     )
 
 
-def _protocol(params: dict) -> str:
-    """Short text of a run's protocol from its parameter set (GSD frame 0)."""
+def _protocol(params: dict, rho: float | None = None, closest: float | None = None) -> str:
+    """Short text of a packing's protocol, from its run's parameters (GSD frame 0).
+
+    Parameters
+    ----------
+    params : dict
+        The run's parameter set (``mode``, ``target``, ``tolerance``, ``xi`` or
+        ``schedule``).
+    rho : float, optional
+        ρ of the packing (dimensionless). A density-matching run's packing is
+        "matched to ρ = target" only when ``|rho − target| <= tolerance``.
+    closest : float, optional
+        The ρ closest to the target over the trajectory's frames, shown for a
+        packing that is not matched.
+
+    Returns
+    -------
+    str
+        ``"matched to ρ = 0.85 at ξ = 3 %"``, ``"not matched (target ρ = 0.95 ±
+        0.005, closest ρ 0.8677) at ξ = 3 %"``, ``"30 taps at 3 %, 70 taps at
+        0.5 %"`` or ``""``.
+    """
     if params.get("mode") == "match":
-        return (f"matched to ρ = {params.get('target', float('nan')):g} at ξ = "
-                f"{100 * params.get('xi', float('nan')):g} %")
+        target = float(params.get("target", math.nan))
+        tol = float(params.get("tolerance", math.nan))
+        xi = f"at ξ = {100 * params.get('xi', math.nan):g} %"
+        if rho is not None and math.isfinite(rho) and abs(rho - target) <= tol:
+            return f"matched to ρ = {target:g} {xi}"
+        near = "" if closest is None or not math.isfinite(closest) else \
+            f", closest ρ {closest:.4f}"
+        return f"not matched (target ρ = {target:g} ± {tol:g}{near}) {xi}"
     sched = params.get("schedule")
     if sched:
         return ", ".join(f"{int(t)} taps at {100 * x:g} %" for t, x in sched)
     return ""
+
+
+def _label_protocols(packings: list[Packing], params: dict) -> None:
+    """Set every packing's ``meta["protocol"]`` from its own ρ and the trajectory's frames."""
+    target = params.get("target")
+    rhos = [p.rho for p in packings if math.isfinite(p.rho)]
+    closest = None
+    if params.get("mode") == "match" and target is not None and rhos:
+        closest = min(rhos, key=lambda r: abs(r - float(target)))
+    for p in packings:
+        p.meta["protocol"] = _protocol(params, p.rho, closest)
+
+
+def _tap_ranges(taps: list[int]) -> str:
+    """Sorted taps as compressed ranges: ``[0, 1, 2, 5, 7, 8]`` -> ``"0-2, 5, 7-8"``."""
+    out: list[str] = []
+    ts = sorted(set(int(t) for t in taps))
+    i = 0
+    while i < len(ts):
+        j = i
+        while j + 1 < len(ts) and ts[j + 1] == ts[j] + 1:
+            j += 1
+        out.append(str(ts[i]) if i == j else f"{ts[i]}-{ts[j]}")
+        i = j + 1
+    return ", ".join(out)
 
 
 def read_packings(path: str | os.PathLike) -> dict[int, np.ndarray]:
@@ -466,10 +522,9 @@ def read_gsd(
     if taps is not None:
         missing = [t for t in taps if t not in by_tap]
         if missing:
-            have = sorted(by_tap)
-            shown = ", ".join(map(str, have[:12])) + (" ..." if len(have) > 12 else "")
             raise ValueError(
-                f"{p}: no saved packing at tap(s) {missing}; the file holds taps {shown}."
+                f"{p}: no saved packing at tap(s) {_tap_ranges(missing)}; the file holds "
+                f"taps {_tap_ranges(list(by_tap))}."
             )
         return [by_tap[t] for t in taps]
     if all_frames:
