@@ -41,10 +41,10 @@ from matplotlib.patches import Patch, Rectangle
 from compare import config
 from compare.compaction import fit_all
 from compare.fileio import atomic_path
-from compare.packing_record import Packing
+from compare.packing_record import Packing, configurations
 from compare.plots import plot_voronoi_map
 from compare.stats import bootstrap_band
-from compare.zeta import zeta_class_labels, zeta_distribution
+from compare.zeta import zeta_bin_edges, zeta_class_labels, zeta_distribution
 
 __all__ = [
     "STYLE",
@@ -304,16 +304,24 @@ def figure_fig1(
 # P(ζ)
 # ---------------------------------------------------------------------------
 def _plot_edges(width: float = config.ZETA_PLOT_BIN_WIDTH) -> np.ndarray:
-    lo, hi = 1.0, 1.6
-    return lo + width * np.arange(round((hi - lo) / width) + 1)
+    """Bin edges of the figures' P(ζ): 1.0-1.6 on the analysis grid, class edges included."""
+    return zeta_bin_edges(1.0, 1.6, width)
 
 
-def _zeta_configs(item, name: str) -> list[np.ndarray]:
-    """A group of configurations as a list of finite ζ arrays."""
+def _zeta_configs(item, name: str, frames_independent: bool = False) -> list[np.ndarray]:
+    """A group of configurations as a list of finite ζ arrays.
+
+    Packings are pooled per independent run (``compare.packing_record.configurations``):
+    the frames of one simulated run make one configuration unless
+    ``frames_independent``. ζ arrays are taken as configurations as given.
+    """
     if isinstance(item, Packing):
         item = [item]
     elif isinstance(item, np.ndarray) and item.ndim == 1:
         item = [item]
+    item = list(item)
+    if item and all(isinstance(c, Packing) for c in item):
+        item, _ = configurations(item, frames_independent=frames_independent)
     out = []
     for i, c in enumerate(item):
         z = c.zeta if isinstance(c, Packing) else np.asarray(c, dtype=float)
@@ -366,7 +374,8 @@ def plot_bootstrap_pzeta(
         configurations (``compare.stats.bootstrap_band``): a shaded band for
         lines, error bars for symbols.
     bins : ndarray, optional
-        Bin edges (default width ``ZETA_PLOT_BIN_WIDTH`` from 1.0).
+        Bin edges (default: width ``ZETA_PLOT_BIN_WIDTH`` on the grid from 1.0,
+        every class edge of paper Table 1 a bin edge; ``compare.zeta.zeta_bin_edges``).
     n_boot, seed
         Bootstrap replicates and seed.
 
@@ -433,6 +442,7 @@ def figure_zeta_overlay(
     ax: Axes | None = None,
     n_boot: int = config.N_BOOT_BAND,
     seed: int = config.REPORT_SEED,
+    frames_independent: bool = False,
 ) -> Figure:
     """P(ζ) of several groups on one axis (paper Fig. 6 style).
 
@@ -441,7 +451,10 @@ def figure_zeta_overlay(
     groups : mapping label -> Packing, sequence of Packing, or sequence of ζ arrays
         One group per curve; a group of several configurations (e.g. the
         simulated packings matched to a scan's density) is pooled, and its
-        band is a bootstrap over the configurations.
+        band is a bootstrap over the configurations. A configuration is one
+        independent run: packings (frames) of one run are pooled into one
+        (``compare.packing_record.configurations``); ζ arrays are taken as
+        configurations as given.
     kinds : mapping label -> {"sim", "exp"}, optional
         Line (sim) or symbols (exp); default: the packings' kind, else "sim".
     band : bool
@@ -453,6 +466,8 @@ def figure_zeta_overlay(
         Draw into this axes instead of a new figure.
     n_boot, seed
         Bootstrap replicates and seed.
+    frames_independent : bool
+        Count every packing as a configuration, even frames of one run.
 
     Returns
     -------
@@ -469,7 +484,7 @@ def figure_zeta_overlay(
             kind = (kinds or {}).get(label) or _group_kind(item) or "sim"
             if kind not in ("sim", "exp"):
                 raise ValueError(f"kind of {label!r} must be 'sim' or 'exp', got {kind!r}.")
-            configs = _zeta_configs(item, f"groups[{label!r}]")
+            configs = _zeta_configs(item, f"groups[{label!r}]", frames_independent)
             if kind == "exp":
                 style = {"marker": _EXP_MARKERS[i_exp % len(_EXP_MARKERS)]}
                 i_exp += 1

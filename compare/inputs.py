@@ -9,11 +9,12 @@ The kind of each file is told by its suffix: a detection table ``*.csv``
 from __future__ import annotations
 
 import os
+from collections import Counter
 from pathlib import Path
 
 from compare import config
 from compare.detection_table import read_detection
-from compare.packing_record import Packing
+from compare.packing_record import Packing, display_paths
 from compare.trajectory import read_gsd
 
 __all__ = ["load_packings"]
@@ -47,7 +48,9 @@ def load_packings(
     -------
     list of Packing
         Scans and simulated packings in the order given (a GSD file gives one
-        packing per tap).
+        packing per tap), with distinct labels: equal labels from files of the
+        same name in different directories are prefixed with the path below
+        the files' common parent (``simA/run000 t=5``).
     """
     out: list[Packing] = []
     for path in paths:
@@ -65,14 +68,42 @@ def load_packings(
         for pk in packs:
             pk.check_cells(min_cells)
         out.extend(packs)
-    labels = [pk.label for pk in out]
-    if len(set(labels)) != len(labels):
-        # same stems from different directories: make labels unique
-        seen: dict[str, int] = {}
-        for pk in out:
-            k = seen.get(pk.label, 0)
-            seen[pk.label] = k + 1
-            if labels.count(pk.label) > 1:
-                parent = Path(pk.source).parent.name or "."
-                pk.label = f"{pk.label} ({parent}, {k + 1})"
+    _unique_labels(out)
     return out
+
+
+def _unique_labels(packings: list[Packing]) -> None:
+    """Make equal labels distinct: the file's path below the common parent replaces its stem.
+
+    Two packings of ``simA/run000.gsd`` and ``simB/run000.gsd`` at tap 5 are
+    both read as ``"run000 t=5"``; they become ``"simA/run000 t=5"`` and
+    ``"simB/run000 t=5"`` (``compare.packing_record.display_paths``). A label
+    still repeated (the same file given twice) gets `` (2)``, `` (3)`` ...
+    """
+    counts = Counter(pk.label for pk in packings)
+    dups = [pk for pk in packings if counts[pk.label] > 1]
+    if not dups:
+        return
+    names = display_paths([pk.source for pk in dups])
+    for pk in dups:
+        stem = _stem(pk.source)
+        rel = names[pk.source]
+        rel_stem = rel[: len(rel) - len(Path(pk.source).name)] + stem
+        if pk.label.startswith(stem):
+            pk.label = rel_stem + pk.label[len(stem):]
+    seen: Counter = Counter()
+    counts = Counter(pk.label for pk in packings)
+    for pk in packings:
+        if counts[pk.label] > 1:
+            seen[pk.label] += 1
+            if seen[pk.label] > 1:
+                pk.label = f"{pk.label} ({seen[pk.label]})"
+
+
+def _stem(source: str) -> str:
+    """The stem the readers label a file by: ``scan_a`` of ``scan_a.disks.csv``, ``run000``."""
+    name = Path(source).name
+    for suffix in (".disks.csv", ".csv", ".gsd"):
+        if name.lower().endswith(suffix):
+            return name[: -len(suffix)]
+    return Path(source).stem

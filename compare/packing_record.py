@@ -4,10 +4,11 @@ Every reader of the toolkit returns it (:func:`compare.detection_table.read_dete
 for a scan's detection table, :func:`compare.trajectory.read_trajectory` for the
 frames of a GSD trajectory), and every analysis takes it. A `Packing` carries
 its centres in a stated unit (``"mm"`` or ``"L"``), the disk diameter in that
-unit, its measuring region and ρ (spec §5), and its Voronoi cells with the
-exclusion rule of its kind (spec §6): for a scan the cells of disks within 2 d
-of the measuring region's edge are excluded, for a simulated packing the cells
-touching the free surface or the bed. ζ = C²/(4πS) is unit-free, so packings in
+unit, its measuring region and ρ (spec §5), and its Voronoi cells under the one
+rule of both kinds (spec §6): the cells counted are those of the disks whose
+centres lie in the measuring region whose ρ is reported
+(``config.CELL_REGION_MARGIN_D``), minus cells not determined by the data or
+open to the free surface. ζ = C²/(4πS) is unit-free, so packings in
 mm and in units of L are compared directly; `Packing.centers_d` gives the
 centres in units of the disk diameter for anything that needs lengths on a
 common scale.
@@ -17,7 +18,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -27,10 +31,22 @@ from compare.packing import packing_fraction
 from compare.regions import centre_box_region, measuring_region
 from compare.voronoi import VoronoiCells
 
-__all__ = ["KINDS", "Packing", "jsonable", "packing_from_arrays"]
+__all__ = [
+    "KINDS",
+    "MEMORY_SOURCE",
+    "Packing",
+    "configurations",
+    "display_paths",
+    "jsonable",
+    "packing_from_arrays",
+    "run_key",
+    "run_name",
+]
 
 #: The two kinds of packing: scanned (experiment) and simulated.
 KINDS = ("exp", "sim")
+#: ``Packing.source`` of a packing built in memory (no file).
+MEMORY_SOURCE = "<memory>"
 
 
 @dataclass(eq=False)
@@ -102,22 +118,24 @@ class Packing:
     # ------------------------------------------------------------------ cells
     @property
     def cells(self) -> VoronoiCells:
-        """Voronoi cells with the exclusion rule of the packing's kind (spec §6).
+        """Voronoi cells with the one cell rule of both kinds (spec §6).
 
-        Scans: open point set, ``region`` and ``exclude_within = 2 d``.
-        Simulations: x-periodic, cells touching the free surface or the bed
-        excluded (``compare.voronoi``); the probe of the free space is one
-        disk diameter in both cases. Computed on first access.
+        The cells counted are those of the disks whose centres lie in the
+        measuring region ``region`` whose ρ is reported, at least
+        ``config.CELL_REGION_MARGIN_D`` d from its edge, on both sides: scans
+        tessellate their (non-edge) disks as an open point set, simulations
+        x-periodically (their R spans the period, so it only bounds y). Cells
+        that are unbounded, not determined by the data or open to the free
+        space (probe: one disk diameter) are excluded as well
+        (``compare.voronoi``). Without a region (ρ is NaN) no region applies.
+        Computed on first access.
         """
         if self._cells is None:
-            if self.kind == "exp":
-                self._cells = VoronoiCells(
-                    self.centers, None, region=self.region,
-                    exclude_within=config.EXPERIMENT_EXCLUDE_DIAMETERS * self.diameter,
-                    probe_radius=self.diameter)
-            else:
-                self._cells = VoronoiCells(self.centers, self.period,
-                                           probe_radius=self.diameter)
+            self._cells = VoronoiCells(
+                self.centers, self.period, region=self.region,
+                exclude_within=(config.CELL_REGION_MARGIN_D * self.diameter
+                                if self.region is not None else 0.0),
+                probe_radius=self.diameter)
         return self._cells
 
     @property
@@ -197,6 +215,115 @@ class Packing:
         }
 
 
+# ---------------------------------------------------------------------------
+# Independent runs: the statistical unit (spec §7)
+# ---------------------------------------------------------------------------
+def run_key(packing: Packing) -> tuple:
+    """The independent run a packing belongs to: the statistical unit of spec §7.
+
+    Frames of one simulated run are snapshots of one trajectory, not
+    independent packings, so they share a key.
+
+    Parameters
+    ----------
+    packing : Packing
+        A scan or a simulated packing.
+
+    Returns
+    -------
+    tuple
+        Scans: ``("exp", source)`` (one scan is one run). Simulations:
+        ``("sim", source, seed, run_index)`` (one GSD file holds one run; seed
+        and ``run_index`` from ``meta`` tell runs apart should a file ever hold
+        several). A packing built in memory (``source == MEMORY_SOURCE``) has
+        no file to tell its run, and is a run of its own.
+    """
+    if not isinstance(packing, Packing):
+        raise ValueError(f"expected compare.packing_record.Packing, got "
+                         f"{type(packing).__name__}.")
+    if packing.source == MEMORY_SOURCE:
+        return (packing.kind, MEMORY_SOURCE, id(packing))
+    src = os.path.normpath(os.path.abspath(packing.source))
+    if packing.kind == "exp":
+        return ("exp", src)
+    return ("sim", src, packing.meta.get("seed"), packing.meta.get("run_index"))
+
+
+def run_name(packing: Packing) -> str:
+    """Readable name of :func:`run_key`: the source file, plus seed and run index of a run."""
+    if packing.source == MEMORY_SOURCE:
+        return packing.label
+    if packing.kind == "exp":
+        return str(packing.source)
+    return (f"{packing.source} (seed {packing.meta.get('seed', '?')}, "
+            f"run {packing.meta.get('run_index', '?')})")
+
+
+def configurations(
+    packings: Sequence[Packing], *, frames_independent: bool = False
+) -> tuple[list[np.ndarray], list[list[Packing]]]:
+    """The configurations of a group: ζ pooled per independent run (spec §7).
+
+    Parameters
+    ----------
+    packings : sequence of Packing
+        One group (e.g. several taps of several runs).
+    frames_independent : bool
+        False (default): the valid cells of all frames of one run
+        (:func:`run_key`) are pooled into one configuration. True: every
+        packing is a configuration of its own, as if frames of one trajectory
+        were independent (they are not; only on the user's request).
+
+    Returns
+    -------
+    configs : list of ndarray, each shape (n_cells,)
+        ζ (dimensionless) of the valid cells of each configuration, in order of
+        first appearance.
+    members : list of list of Packing
+        The packings of each configuration.
+    """
+    groups: dict = {}
+    for p in packings:
+        if not isinstance(p, Packing):
+            raise ValueError(f"expected compare.packing_record.Packing, got "
+                             f"{type(p).__name__}.")
+        key = (id(p),) if frames_independent else run_key(p)
+        groups.setdefault(key, []).append(p)
+    members = list(groups.values())
+    return [np.concatenate([p.zeta for p in m]) for m in members], members
+
+
+def display_paths(sources: Sequence[str]) -> dict[str, str]:
+    """Short, distinct display names of files: each path relative to their common parent.
+
+    Parameters
+    ----------
+    sources : sequence of str
+        File paths (``MEMORY_SOURCE`` is kept as it is).
+
+    Returns
+    -------
+    dict str -> str
+        ``source -> name``: with one parent directory the file name
+        (``run000.gsd``), else the path below the deepest common directory of
+        all the files (``simA/run000.gsd`` and ``simB/run000.gsd``), always
+        with ``/``.
+    """
+    files = sorted({s for s in sources if s != MEMORY_SOURCE})
+    out = {s: s for s in sources if s == MEMORY_SOURCE}
+    if not files:
+        return out
+    absolute = {s: os.path.normpath(os.path.abspath(s)) for s in files}
+    try:
+        common = os.path.commonpath([os.path.dirname(a) for a in absolute.values()])
+    except ValueError:  # different drives
+        common = ""
+    for s, a in absolute.items():
+        rel = os.path.relpath(a, common) if common else a
+        out[s] = Path(rel).as_posix()
+    return out
+
+
 def jsonable(v) -> bool:
     """True when ``v`` can be written to JSON as it is."""
     try:
@@ -222,7 +349,7 @@ def packing_from_arrays(
     frame: int | None = None,
     bed_x: np.ndarray | None = None,
     diameters: np.ndarray | None = None,
-    source: str = "<memory>",
+    source: str = MEMORY_SOURCE,
     meta: dict | None = None,
 ) -> Packing:
     """Build a `Packing` from arrays (e.g. the positions of a ``granular.run`` result).

@@ -101,6 +101,7 @@ def build_report(
     n_ad_resamples: int = ccfg.N_AD_RESAMPLES,
     figures: bool = True,
     max_maps: int = 6,
+    frames_independent: bool = False,
 ) -> Report:
     """Compare the packings and write the HTML report, its JSON, the cell CSV and figures.
 
@@ -124,6 +125,13 @@ def build_report(
         Make and embed the figures.
     max_maps : int
         Most Voronoi maps drawn.
+    frames_independent : bool
+        False (default): the statistical unit is an independent run; the
+        frames (taps) taken from one simulated run are pooled into one
+        configuration for the permutation test, the block bootstrap and the
+        bootstrap bands (``compare.packing_record.configurations``). True:
+        every frame counts as a configuration, as if frames of one trajectory
+        were independent; the report labels the results so.
 
     Returns
     -------
@@ -144,13 +152,14 @@ def build_report(
     # summarize: the statistics; figures (they bring the compaction-law fits); render
     groups = group_packings(packings)
     comps = group_comparisons(groups, seed=seed, n_permutations=n_permutations,
-                              n_ad_resamples=n_ad_resamples)
+                              n_ad_resamples=n_ad_resamples,
+                              frames_independent=frames_independent)
     fig_list, fits = ([], {})
     if figures:
         fig_list, fits = make_figures(packings, groups, out / "figures", taps, rho_runs,
-                                      max_maps)
+                                      max_maps, frames_independent=frames_independent)
     summary = summarize(packings, groups, comps, fits, title=title, command=command,
-                        seed=seed)
+                        seed=seed, frames_independent=frames_independent)
     doc = render_html(summary, packing_rows(packings), fig_list)
 
     # write every file atomically, the HTML last. zeta_cells.csv is a plain CSV (no

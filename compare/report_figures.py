@@ -64,6 +64,8 @@ def make_figures(
     taps: Sequence[int] | None,
     rho_runs: Mapping[str, pd.DataFrame] | None,
     max_maps: int,
+    *,
+    frames_independent: bool = False,
 ) -> tuple[list[ReportFigure], dict[str, pd.DataFrame]]:
     """Draw and save the figures of the report.
 
@@ -84,6 +86,9 @@ def make_figures(
         taps counted from 0) for the ρ(t) figure and its compaction-law fits.
     max_maps : int
         Most Voronoi maps drawn, and most detection checks.
+    frames_independent : bool
+        False (default): the P(ζ) bands resample independent runs (the frames
+        of one run pooled); True: they resample frames, and the caption says so.
 
     Returns
     -------
@@ -100,14 +105,20 @@ def make_figures(
         plt.close(fig)
         made.append(ReportFigure(stem, caption, paths))
 
-    # P(ζ) overlay of the groups (paper Fig. 6)
+    # P(ζ) overlay of the groups (paper Fig. 6); bands over independent runs
+    unit = "frames (as if independent)" if frames_independent else "independent runs"
     fig = figures.figure_zeta_overlay(
         {f"{k}": v for k, v in groups.items()},
-        title="P(ζ); bands: 95 % bootstrap over packings")
+        title=f"P(ζ); bands: 95 % bootstrap over {unit}",
+        frames_independent=frames_independent)
     keep(fig, "pzeta_overlay",
          "P(ζ) of every group (paper Fig. 6 style): symbols for scans, lines for simulated "
          "packings; error bars and bands are pointwise 95 % intervals of a bootstrap over "
-         "whole packings (only for groups of ≥ 2 packings).")
+         + ("whole packings, each frame counted as independent at the user's request "
+            "(frames of one trajectory are correlated: the bands are too narrow)"
+            if frames_independent else
+            "independent runs, the frames of one run pooled (only for groups of ≥ 2 runs)")
+         + "; bins of 0.005 with every class edge of paper Table 1 a bin edge.")
     # temporal evolution when several taps were taken from the trajectories
     sims = [p for p in packings if p.kind == "sim"]
     if taps and len(set(taps)) > 1 and sims:

@@ -24,6 +24,8 @@ from compare.zeta import zeta_class_labels
 
 __all__ = [
     "BLOCK_BOOTSTRAP_TEXT",
+    "GROUPS_FRAMES_TEXT",
+    "GROUPS_TEXT",
     "PACKINGS_TEXT",
     "STATISTICS_TEXT",
     "render_html",
@@ -43,10 +45,28 @@ figure img{max-width:100%;border:1px solid #eee}figcaption{font-size:.9em;color:
 
 #: Above the table of packings: what ρ is and which cells are excluded.
 PACKINGS_TEXT = (
-    "ρ is the exact area fraction of the disks in the measuring region "
-    "(spec §5). Valid cells carry a ζ; excluded are, for scans, the cells of "
-    "disks within 2 d of the measuring region's edge, for simulated packings "
-    "those touching the free surface or the bed (spec §6)."
+    "ρ is the exact area fraction of the disks in the measuring region R "
+    "(spec §5). The same rule on both sides (spec §6): the valid cells, which "
+    "carry a ζ, are those of the disks whose centres lie in R, the region whose "
+    "ρ is shown; a cell among them that is unbounded, not determined by the "
+    "data or open to the free surface is excluded too. A simulated R spans the "
+    "x-periodic strip. “file” is the path below the inputs' common directory; "
+    "packings of one run (several taps of one trajectory) share a “run”."
+)
+
+#: Above the table of groups: the statistical unit.
+GROUPS_TEXT = (
+    "The statistical unit is an independent run: a scan, or one simulated run "
+    "(one GSD file). The taps taken from one run are snapshots of one trajectory, "
+    "not independent packings, so the configuration-level test, the bootstrap "
+    "bands and the block bootstrap pool them into one configuration."
+)
+
+#: Instead of GROUPS_TEXT when the user asked for frames as the unit.
+GROUPS_FRAMES_TEXT = (
+    "At the user's request (frames_independent) every packing, also each tap of "
+    "one trajectory, counts as an independent configuration. Frames of one run "
+    "are correlated: p-values and bands over them are too small and too narrow."
 )
 
 #: Above the table of comparisons: what each statistic is.
@@ -54,8 +74,8 @@ STATISTICS_TEXT = (
     "Pooled cells: two-sample Kolmogorov–Smirnov distance D and p-value, "
     "Anderson–Darling statistic with its cell-permutation p-value, Wasserstein "
     "distance W₁ (effect size, ζ units). Configuration level: permutation test "
-    "whose unit is one packing, reassigning whole packings between the groups "
-    "(statistics: pooled KS distance and W₁)."
+    "whose unit is one independent run, reassigning whole runs between the "
+    "groups (statistics: pooled KS distance and W₁); it needs ≥ 2 runs per group."
 )
 
 #: Above the table of single-packing checks: how to read the block bootstrap
@@ -122,6 +142,8 @@ def _comparison_rows(comps: list[dict]) -> list[list]:
         pk, pw = c["permutation_ks"], c["permutation_wasserstein"]
         rows.append([
             f"{c['a']} vs {c['b']}",
+            f"{c['runs_a']} / {c['runs_b']}",
+            f"{c['packings_a']} / {c['packings_b']}",
             f"{c['configs_a']} / {c['configs_b']}",
             f"{c['cells_a']} / {c['cells_b']}",
             _fmt(c["ks"]["statistic"]), _fmt_p(c["ks"]["pvalue"]),
@@ -188,6 +210,13 @@ def render_html(
     parts.append(f"<p>{PACKINGS_TEXT}</p>")
     parts.append(_table(["packing", "kind", "file", "tap", "material", "protocol", "ρ", "disks",
                          "valid cells", "mean ζ", "d"], _packing_rows(packings), left=3))
+    parts.append("<h2 id='groups'>Groups</h2>")
+    frames = summary.get("frames_independent", False)
+    parts.append(f"<p>{GROUPS_FRAMES_TEXT if frames else GROUPS_TEXT}</p>")
+    parts.append(_table(["group", "independent runs", "packings (frames)",
+                         "configurations"],
+                        [[k, v["runs"], v["packings"], f"{v['configurations']} ({v['unit']}s)"]
+                         for k, v in summary["group_counts"].items()]))
     parts.append("<h2 id='classes'>Class fractions (paper Table 1)</h2>")
     labels = [s.split()[0] for s in zeta_class_labels()]
     parts.append(_table(["group", *labels],
@@ -197,7 +226,8 @@ def render_html(
     if comps:
         parts.append(f"<p>{STATISTICS_TEXT}</p>")
         parts.append(_table(
-            ["comparison", "packings", "cells", "KS D", "KS p (pooled)", "AD",
+            ["comparison", "runs", "packings", "configurations", "cells", "KS D",
+             "KS p (pooled)", "AD",
              "AD p (pooled)", "W₁", "perm. p (KS)", "perm. p (W₁)", "perm."],
             _comparison_rows(comps)))
         notes = [f"{c['a']} vs {c['b']}: permutation test {c['permutation_note']}."

@@ -19,11 +19,15 @@ Statistics per comparison (``compare.stats``, spec §7)
 * pooled cells: two-sample KS (statistic D, p-value), k-sample
   Anderson-Darling (cell-permutation p-value), Wasserstein W₁ (effect size,
   ζ units);
-* configuration level: the permutation test over whole packings (KS and W₁
-  statistics), when both groups hold ≥ 2 packings; for a single scan the
-  spatial block bootstrap interval of W₁ (scan vs the pooled simulated
-  packings), next to the W₁ of each simulated packing against the others
-  (what one configuration of the simulated ensemble scores).
+* configuration level: the permutation test over configurations (KS and W₁
+  statistics), when both groups hold ≥ 2. A configuration is one independent
+  run (``compare.packing_record.run_key``): a scan, or all the frames taken
+  from one simulated run pooled, because frames of one trajectory are not
+  independent packings (``frames_independent=True`` counts each frame, and
+  says so). For a group of one run the spatial block bootstrap interval of W₁
+  (its packing vs the pooled other group), next to the W₁ of each
+  configuration of the other group against the rest (what one configuration
+  of that ensemble scores).
 """
 
 from __future__ import annotations
@@ -31,24 +35,32 @@ from __future__ import annotations
 import datetime as _dt
 import math
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from compare import config as ccfg
 from compare import stats
-from compare.packing_record import Packing
+from compare.packing_record import (
+    Packing,
+    configurations,
+    display_paths,
+    run_key,
+    run_name,
+)
 from compare.provenance import package_version
 from compare.zeta import zeta_class
 
 __all__ = [
+    "FRAMES_INDEPENDENT_NOTE",
     "POOLED_CAVEAT",
     "cell_table",
     "class_fractions",
     "compare_groups",
+    "count_runs",
     "fit_rows",
     "group_comparisons",
+    "group_counts",
     "group_packings",
     "packing_rows",
     "summarize",
@@ -111,8 +123,13 @@ def compare_groups(
     seed: int = ccfg.REPORT_SEED,
     n_permutations: int = ccfg.N_PERMUTATIONS,
     n_ad_resamples: int = ccfg.N_AD_RESAMPLES,
+    frames_independent: bool = False,
 ) -> dict:
     """Every statistic of the report for group ``a`` against group ``b``.
+
+    The configuration-level statistics take one configuration per independent
+    run (``compare.packing_record.configurations``): the frames of one
+    simulated run are pooled, never counted as independent packings.
 
     Parameters
     ----------
@@ -125,26 +142,39 @@ def compare_groups(
     n_permutations, n_ad_resamples : int
         Random labelings of the configuration-level test (when not exact) and
         cell permutations of the Anderson-Darling test.
+    frames_independent : bool
+        True: every packing (frame) is a configuration of its own, as if
+        frames of one trajectory were independent; the result says so in
+        ``unit`` and ``permutation_note``. Default False (one run, one
+        configuration).
 
     Returns
     -------
     dict
-        ``a``, ``b``, ``configs_a``, ``configs_b``, ``cells_a``, ``cells_b``,
+        ``a``, ``b``, ``unit`` ("run" or "frame"), ``runs_a``, ``runs_b``
+        (independent runs), ``packings_a``, ``packings_b`` (packings, i.e.
+        frames), ``configs_a``, ``configs_b`` (configurations of the
+        configuration-level statistics), ``cells_a``, ``cells_b``,
         ``mean_zeta_a``, ``mean_zeta_b`` (ζ dimensionless), ``rho_a``, ``rho_b``
         (ρ of each packing), ``ks`` / ``ad`` / ``wasserstein`` (pooled,
         ``compare.stats`` result dicts; W₁ in ζ units), ``permutation_ks`` and
-        ``permutation_wasserstein`` (or None with < 2 packings in a group,
-        ``permutation_note`` says why), ``block_bootstrap`` (list, one per
-        single-packing side, or empty).
+        ``permutation_wasserstein`` (None with < 2 configurations in a group;
+        ``permutation_note`` says why, or that frames were treated as
+        independent), ``block_bootstrap`` (list, one per single-run side, or
+        empty).
     """
     a, b = list(a), list(b)
     if not a or not b:
         raise ValueError("both groups need at least one packing.")
-    za = [p.zeta for p in a]
-    zb = [p.zeta for p in b]
+    za, runs_a = configurations(a, frames_independent=frames_independent)
+    zb, runs_b = configurations(b, frames_independent=frames_independent)
+    n_runs_a, n_runs_b = count_runs(a), count_runs(b)
     res: dict = {
         "a": label_a, "b": label_b,
-        "configs_a": len(a), "configs_b": len(b),
+        "unit": "frame" if frames_independent else "run",
+        "runs_a": n_runs_a, "runs_b": n_runs_b,
+        "packings_a": len(a), "packings_b": len(b),
+        "configs_a": len(za), "configs_b": len(zb),
         "cells_a": int(sum(z.size for z in za)), "cells_b": int(sum(z.size for z in zb)),
         "mean_zeta_a": float(np.mean(np.concatenate(za))),
         "mean_zeta_b": float(np.mean(np.concatenate(zb))),
@@ -158,19 +188,23 @@ def compare_groups(
         res["ad"] = {"statistic": math.nan, "pvalue": math.nan, "note": str(exc)}
     res["wasserstein"] = stats.wasserstein(za, zb).as_dict()
     res["permutation_ks"] = res["permutation_wasserstein"] = None
-    if len(a) >= 2 and len(b) >= 2:
+    if len(za) >= 2 and len(zb) >= 2:
         for name in ("ks", "wasserstein"):
             r = stats.permutation_test_configurations(za, zb, statistic=name,
                                                       n_permutations=n_permutations, seed=seed)
             res[f"permutation_{name}"] = r.as_dict()
         res["permutation_note"] = ""
+        if frames_independent and (n_runs_a < len(a) or n_runs_b < len(b)):
+            res["permutation_note"] = FRAMES_INDEPENDENT_NOTE.format(
+                pa=len(a), ra=n_runs_a, pb=len(b), rb=n_runs_b)
     else:
         res["permutation_note"] = (
-            f"needs at least 2 packings per group ({len(a)} and {len(b)} given); "
-            "see the block bootstrap below"
+            f"needs ≥ 2 independent runs per group ({_sizes(n_runs_a, len(a))} and "
+            f"{_sizes(n_runs_b, len(b))} given); see the block bootstrap below"
         )
     res["block_bootstrap"] = []
-    for single, other, lab_s, lab_o in ((a, b, label_a, label_b), (b, a, label_b, label_a)):
+    for single, other, lab_s, lab_o in ((runs_a, zb, label_a, label_b),
+                                        (runs_b, za, label_b, label_a)):
         if len(single) != 1:
             continue
         res["block_bootstrap"].append(_single_packing_check(single[0], other, lab_s, lab_o,
@@ -178,16 +212,38 @@ def compare_groups(
     return res
 
 
-def _single_packing_check(p: Packing, others: list[Packing], lab_p: str, lab_o: str,
+#: The note of a permutation test run over frames of one trajectory at the
+#: user's request (``frames_independent=True``).
+FRAMES_INDEPENDENT_NOTE = (
+    "treats each frame as an independent configuration at the user's request "
+    "(frames_independent): {pa} packings from {ra} runs against {pb} packings from {rb} "
+    "runs; frames of one trajectory are correlated, so this p-value is too small"
+)
+
+
+def _sizes(runs: int, packings: int) -> str:
+    """``"1 run (4 packings)"``: a group's independent runs and packings, as text."""
+    return (f"{runs} run{'s' if runs != 1 else ''} "
+            f"({packings} packing{'s' if packings != 1 else ''})")
+
+
+def count_runs(packings: Sequence[Packing]) -> int:
+    """Number of independent runs (``compare.packing_record.run_key``) among ``packings``."""
+    return len({run_key(p) for p in packings})
+
+
+def _single_packing_check(run: list[Packing], ref: list[np.ndarray], lab_p: str, lab_o: str,
                           seed: int) -> dict:
-    """Block-bootstrap interval of W₁(p, pooled others) and the others' own W₁ spread.
+    """Block-bootstrap interval of W₁(packing, pooled others) and the others' own W₁ spread.
 
     Parameters
     ----------
-    p : Packing
-        The single packing of its group.
-    others : list of Packing
-        The other group, pooled as the fixed reference.
+    run : list of Packing
+        The packings of the single run (configuration) of its group: a scan,
+        or the frames of one simulated run. The spatial blocks are drawn from
+        one packing, the last (for a run, its latest saved tap).
+    ref : list of ndarray
+        ζ of each configuration of the other group, pooled as the fixed reference.
     lab_p, lab_o : str
         Names of the two groups.
     seed : int
@@ -199,13 +255,18 @@ def _single_packing_check(p: Packing, others: list[Packing], lab_p: str, lab_o: 
         ``packing``, ``group``, ``reference``, ``block_size`` (in ``unit``),
         ``block_size_d`` (in disk diameters), ``unit``, ``w1``, ``ci_low``,
         ``ci_high`` (W₁ and its 95 % interval, ζ units), ``n_blocks``,
-        ``reference_w1`` (W₁ of each member of ``others`` against the rest,
-        empty with one member) and ``note`` (why the interval is rough or missing).
+        ``reference_w1`` (W₁ of each configuration of the other group against
+        the rest, empty with one) and ``note`` (why the interval is rough or
+        missing, and which frame of a several-frame run was used).
     """
-    ref = [o.zeta for o in others]
+    p = run[-1]
     out = {"packing": p.label, "group": lab_p, "reference": lab_o, "block_size": None,
            "w1": math.nan, "ci_low": math.nan, "ci_high": math.nan, "n_blocks": 0,
            "reference_w1": [], "note": ""}
+    notes = []
+    if len(run) > 1:
+        notes.append(f"one run of {len(run)} packings: blocks of its last packing only "
+                     f"({p.label})")
     cells = p.cells
     keep = cells.valid
     pts = p.centers[keep]
@@ -224,11 +285,12 @@ def _single_packing_check(p: Packing, others: list[Packing], lab_p: str, lab_o: 
                                            metric="wasserstein", seed=seed, region=region)
         out.update(w1=r.statistic, ci_low=r.ci_low, ci_high=r.ci_high, n_blocks=r.n_blocks)
         if r.n_blocks < 16:
-            out["note"] = (f"only {r.n_blocks} blocks of {bs / p.diameter:.1f} d: a rough "
-                           "interval (a larger scan gives a better one)")
+            notes.append(f"only {r.n_blocks} blocks of {bs / p.diameter:.1f} d: a rough "
+                         "interval (a larger scan gives a better one)")
     except ValueError as exc:
-        out["note"] = str(exc)
+        notes.append(str(exc))
         out["w1"] = stats.wasserstein(p.zeta, ref).statistic
+    out["note"] = "; ".join(notes)
     if len(ref) >= 2:
         out["reference_w1"] = [
             float(stats.wasserstein(ref[i], [ref[j] for j in range(len(ref)) if j != i])
@@ -242,6 +304,7 @@ def group_comparisons(
     seed: int = ccfg.REPORT_SEED,
     n_permutations: int = ccfg.N_PERMUTATIONS,
     n_ad_resamples: int = ccfg.N_AD_RESAMPLES,
+    frames_independent: bool = False,
 ) -> list[dict]:
     """The comparisons of the report: the scans against each simulated group.
 
@@ -252,8 +315,8 @@ def group_comparisons(
     ----------
     groups : mapping str -> list of Packing
         The groups of :func:`group_packings`.
-    seed, n_permutations, n_ad_resamples
-        Resampling (see :func:`compare_groups`).
+    seed, n_permutations, n_ad_resamples, frames_independent
+        Resampling and its unit (see :func:`compare_groups`).
 
     Returns
     -------
@@ -267,14 +330,16 @@ def group_comparisons(
         for k in sim_keys:
             comps.append(compare_groups(exp, groups[k], label_a="experiment", label_b=k,
                                         seed=seed, n_permutations=n_permutations,
-                                        n_ad_resamples=n_ad_resamples))
+                                        n_ad_resamples=n_ad_resamples,
+                                        frames_independent=frames_independent))
     else:
         for i in range(len(sim_keys)):
             for j in range(i + 1, len(sim_keys)):
                 comps.append(compare_groups(groups[sim_keys[i]], groups[sim_keys[j]],
                                             label_a=sim_keys[i], label_b=sim_keys[j],
                                             seed=seed, n_permutations=n_permutations,
-                                            n_ad_resamples=n_ad_resamples))
+                                            n_ad_resamples=n_ad_resamples,
+                                            frames_independent=frames_independent))
     return comps
 
 
@@ -332,17 +397,49 @@ def packing_rows(packings: Sequence[Packing]) -> list[dict]:
     Returns
     -------
     list of dict
-        ``label``, ``kind``, ``file`` (name of the source file), ``frame``
-        (tap, None for a scan), ``material`` ("" for a scan), ``protocol``,
-        ``rho`` (dimensionless), ``n_disks``, ``n_valid``, ``mean_zeta``
-        (over the valid cells), ``diameter`` (in ``unit``), ``unit``.
+        ``label``, ``kind``, ``file`` (the source file's path below the common
+        parent of all the sources, so that ``simA/run000.gsd`` and
+        ``simB/run000.gsd`` stay apart: ``compare.packing_record.display_paths``),
+        ``run`` (its independent run, ``run_name``), ``frame`` (tap, None for a
+        scan), ``material`` ("" for a scan), ``protocol``, ``rho``
+        (dimensionless), ``n_disks``, ``n_valid``, ``mean_zeta`` (over the
+        valid cells), ``diameter`` (in ``unit``), ``unit``.
     """
-    return [{"label": p.label, "kind": p.kind, "file": Path(p.source).name, "frame": p.frame,
+    names = display_paths([p.source for p in packings])
+    return [{"label": p.label, "kind": p.kind, "file": names[p.source], "run": run_name(p),
+             "frame": p.frame,
              "material": p.meta.get("material", "") if p.kind == "sim" else "",
              "protocol": p.meta.get("protocol", ""), "rho": float(p.rho),
              "n_disks": p.n_disks, "n_valid": p.n_valid,
              "mean_zeta": float(np.mean(p.zeta)), "diameter": float(p.diameter),
              "unit": p.unit} for p in packings]
+
+
+def group_counts(groups: Mapping[str, list[Packing]], *,
+                 frames_independent: bool = False) -> dict[str, dict]:
+    """How many independent runs, packings and configurations each group holds.
+
+    Parameters
+    ----------
+    groups : mapping str -> list of Packing
+        The groups of :func:`group_packings`.
+    frames_independent : bool
+        Whether the statistics count each frame as a configuration
+        (:func:`compare_groups`).
+
+    Returns
+    -------
+    dict group -> dict
+        ``runs`` (independent runs, ``compare.packing_record.run_key``),
+        ``packings`` (packings, i.e. frames and scans), ``configurations``
+        (the unit of the configuration-level statistics: ``runs``, or
+        ``packings`` with ``frames_independent``) and ``unit`` ("run" or
+        "frame").
+    """
+    return {k: {"runs": count_runs(v), "packings": len(v),
+                "configurations": len(v) if frames_independent else count_runs(v),
+                "unit": "frame" if frames_independent else "run"}
+            for k, v in groups.items()}
 
 
 def fit_rows(table: pd.DataFrame | None) -> list[dict]:
@@ -392,6 +489,7 @@ def summarize(
     command: str | None,
     seed: int,
     created: str | None = None,
+    frames_independent: bool = False,
 ) -> dict:
     """Every number of the report in one dict (the content of ``report.json``).
 
@@ -414,12 +512,16 @@ def summarize(
         Seed of all resampling.
     created : str, optional
         Time stamp (ISO 8601); default: now, UTC, to the second.
+    frames_independent : bool
+        Whether the statistics counted each frame as a configuration.
 
     Returns
     -------
     dict
-        ``title, version, created, command, seed, packings`` (``Packing.summary``
-        of each), ``groups`` (labels), ``class_fractions`` (group -> 8 fractions),
+        ``title, version, created, command, seed, frames_independent, packings``
+        (``Packing.summary`` of each, plus ``file`` and ``run`` of
+        :func:`packing_rows`), ``groups`` (labels), ``group_counts``
+        (:func:`group_counts`), ``class_fractions`` (group -> 8 fractions),
         ``comparisons``, ``compaction_fits`` (run -> :func:`fit_rows`),
         ``caveat`` (:data:`POOLED_CAVEAT`), ``cells_csv`` (file name and columns).
         Plain Python values; NaN where a statistic is undefined.
@@ -434,8 +536,11 @@ def summarize(
         "created": created,
         "command": command,
         "seed": seed,
-        "packings": [p.summary() for p in packings],
+        "frames_independent": bool(frames_independent),
+        "packings": [{**p.summary(), "file": r["file"], "run": r["run"]}
+                     for p, r in zip(packings, packing_rows(packings), strict=True)],
         "groups": {k: [p.label for p in v] for k, v in groups.items()},
+        "group_counts": group_counts(groups, frames_independent=frames_independent),
         "class_fractions": fractions,
         "comparisons": comparisons,
         "compaction_fits": {k: fit_rows(v) for k, v in fits.items()},
