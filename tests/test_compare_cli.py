@@ -77,15 +77,25 @@ def test_zeta_csv_matches_shape_factors(data, tmp_path, capsys):
     rc, _, _ = run_cli([data["table"], data["gsd"][0], "--out", out, "--no-figures"], capsys)
     assert rc == 0
     cells = pd.read_csv(out / "zeta_cells.csv", )
-    # simulation: periodic in x, mobile disks only, probe of one diameter
+    # simulation: periodic in x, mobile disks only, probe of one diameter, and (spec §6,
+    # one rule on both sides; was: no region at all) only the disks whose centres lie
+    # in the §5 strip R = [0, L) x [3 d, h_s - 3 d] whose rho is reported
     sim = cells[cells.kind == "sim"]
     pk = read_gsd(data["gsd"][0])[0]
-    z = compare.shape_factors(pk.centers, period=pk.period, probe_radius=pk.diameter)
+    r_sim = compare.regions.measuring_region(pk.centers, pk.diameter, pk.period)
+    assert pk.region == pytest.approx(r_sim)
+    z = compare.shape_factors(pk.centers, period=pk.period, region=r_sim,
+                              probe_radius=pk.diameter)
+    y = pk.centers[:, 1]
+    assert np.isnan(z[(y < r_sim[2]) | (y > r_sim[3])]).all()
+    assert (~np.isnan(z)).sum() >= 50
     np.testing.assert_array_equal(np.isnan(z), sim["zeta"].isna().to_numpy())
     np.testing.assert_allclose(sim["zeta"].to_numpy(), z, rtol=1e-8, equal_nan=True)
     assert (sim["valid"] == ~np.isnan(z)).all()
     np.testing.assert_array_equal(sim["zeta_class"].to_numpy(), compare.zeta_class(z))
-    # experiment: non-edge disks, the sidecar's region, 2 d from its edge excluded
+    # experiment: non-edge disks whose centres lie in the sidecar's region, with the
+    # same margin as the simulation, config.CELL_REGION_MARGIN_D = 0 (was: 2 d from
+    # the region's edge excluded, a scan-only rule)
     exp = cells[cells.kind == "exp"]
     tab = pd.read_csv(data["table"])
     keep = ~tab["edge"].astype(bool)
@@ -94,7 +104,11 @@ def test_zeta_csv_matches_shape_factors(data, tmp_path, capsys):
     region = (reg["x0_mm"], reg["x1_mm"], reg["y0_mm"], reg["y1_mm"])
     d = float(tab.loc[keep, "d_mm"].median())
     xy = tab.loc[keep, ["x_mm", "y_mm"]].to_numpy()
-    z = compare.shape_factors(xy, region=region, exclude_within=2 * d, probe_radius=d)
+    assert compare.config.CELL_REGION_MARGIN_D == 0.0
+    z = compare.shape_factors(xy, region=region, probe_radius=d)
+    inside = ((xy[:, 0] >= region[0]) & (xy[:, 0] <= region[1]) & (xy[:, 1] >= region[2])
+              & (xy[:, 1] <= region[3]))
+    assert np.isnan(z[~inside]).all()
     np.testing.assert_allclose(exp[["x", "y"]].to_numpy(), xy)
     np.testing.assert_allclose(exp["zeta"].to_numpy(), z, rtol=1e-8, equal_nan=True)
     assert int((~np.isnan(z)).sum()) >= 50
@@ -151,7 +165,8 @@ def test_missing_tap(data, tmp_path, capsys):
     rc, _, err = run_cli([data["gsd"][0], "--taps", "99", "--out", tmp_path], capsys)
     assert rc == 2
     line = error_line(err)
-    assert "tap(s) [99]" in line and "holds taps 0, 1" in line
+    # the whole set of taps, compressed to ranges (was: the first 12, then "...")
+    assert "tap(s) 99;" in line and line.rstrip(".").endswith("holds taps 0-6")
 
 
 def test_mismatched_units(data, tmp_path, capsys):
@@ -215,6 +230,8 @@ def test_load_packings_labels_and_units(data):
     assert len({p.label for p in packs}) == 3  # same stems made unique
     # ζ is unit-free: the same scan in units of d gives the same ζ
     p = packs[0]
+    # (the scan's cells: centres in R with the shared margin, 0 d; was 2 d for scans)
     z_d = compare.shape_factors(p.centers_d, region=tuple(np.array(p.region) / p.diameter),
-                                exclude_within=2.0, probe_radius=1.0)
+                                exclude_within=compare.config.CELL_REGION_MARGIN_D,
+                                probe_radius=1.0)
     np.testing.assert_allclose(z_d, p.cells.zeta, rtol=1e-9, equal_nan=True)

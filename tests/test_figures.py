@@ -9,8 +9,9 @@ import pytest
 from _compare_data import SMALL_N, SMALL_PERIOD
 from matplotlib.collections import EllipseCollection, PolyCollection
 
-from compare import figures
+from compare import config, figures
 from compare.packing_record import packing_from_arrays
+from compare.zeta import zeta_bin_edges
 
 
 @pytest.fixture(scope="module")
@@ -98,13 +99,46 @@ def test_zeta_overlay_lines_symbols_and_bands(run, tmp_path):
     # the bootstrap band of the 3-packing group is a filled polygon
     assert any(type(c).__name__ in ("FillBetweenPolyCollection", "PolyCollection")
                for c in ax.collections)
-    # P(ζ) drawn is normalised to unit integral
+    # P(ζ) drawn is normalised to unit integral. The bins are no longer all
+    # equal (was: x[1] - x[0] for every bin): the class edge 1.108 splits one
     x, y = by_label["sim"].get_data()
-    assert np.sum(y) * (x[1] - x[0]) == pytest.approx(1.0, rel=1e-9)
+    edges = zeta_bin_edges(1.0, 1.6, config.ZETA_PLOT_BIN_WIDTH)
+    np.testing.assert_allclose(x, 0.5 * (edges[1:] + edges[:-1]))
+    assert np.sum(y * np.diff(edges)) == pytest.approx(1.0, rel=1e-9)
     _check_files(figures.save_figure(fig, tmp_path, "overlay"))
     plt.close(fig)
     with pytest.raises(ValueError, match="kind"):
         figures.figure_zeta_overlay({"x": packs[0]}, kinds={"x": "lab"})
+
+
+def _bands(ax) -> int:
+    return sum(type(c).__name__ in ("FillBetweenPolyCollection", "PolyCollection")
+               for c in ax.collections)
+
+
+def test_zeta_overlay_band_is_over_runs_not_frames(run):
+    """Frames of one run are one configuration: no band from one trajectory's taps."""
+    _, packs = run
+    # the same six frames, now as the taps of one GSD run (one source, seed, run_index)
+    frames = [packing_from_arrays(p.centers, p.diameter, kind="sim", label=p.label, unit="L",
+                                  period=SMALL_PERIOD, frame=p.frame, source="sim/run000.gsd",
+                                  meta={"material": "A", "seed": 7, "run_index": 0})
+              for p in packs[1:]]
+    fig = figures.figure_zeta_overlay({"one run": frames})
+    ax = fig.axes[0]
+    assert _bands(ax) == 0
+    assert "(1 conf.," in ax.get_lines()[0].get_label()
+    plt.close(fig)
+    # two runs (another run_index in the same file) give a band over 2 configurations
+    for p in frames[:2]:
+        p.meta["run_index"] = 1
+    fig = figures.figure_zeta_overlay({"two runs": frames})
+    assert _bands(fig.axes[0]) == 1 and "(2 conf.," in fig.axes[0].get_lines()[0].get_label()
+    plt.close(fig)
+    # at the user's request every frame counts
+    fig = figures.figure_zeta_overlay({"frames": frames}, frames_independent=True)
+    assert f"({len(frames)} conf.," in fig.axes[0].get_lines()[0].get_label()
+    plt.close(fig)
 
 
 def test_temporal_evolution_one_curve_per_tap(run, tmp_path):

@@ -3,18 +3,23 @@
 from __future__ import annotations
 
 import base64
+import html
 import itertools
 import json
 import re
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 from _compare_data import SMALL_N, SMALL_PERIOD
 from scipy import stats as sps
 
+from compare import cli, stats
+from compare.inputs import load_packings
 from compare.packing_record import Packing, packing_from_arrays
-from compare.report import POOLED_CAVEAT, build_report, group_packings
+from compare.report import POOLED_CAVEAT, build_report, compare_groups, group_packings
+from compare.trajectory import _label_protocols, read_gsd
 
 
 def _sim(material: str, seed: int, taps: int = 5) -> Packing:
@@ -106,7 +111,7 @@ def test_single_scan_uses_block_bootstrap(sims, tmp_path):
     rep = build_report([scan, *sims["B"]], tmp_path, figures=False, n_ad_resamples=99)
     comp = rep.summary["comparisons"][0]
     assert comp["a"] == "experiment" and comp["permutation_ks"] is None
-    assert "needs at least 2 packings per group" in comp["permutation_note"]
+    assert "needs ≥ 2 independent runs per group" in comp["permutation_note"]
     bb = comp["block_bootstrap"][0]
     assert bb["packing"] == "scan" and bb["n_blocks"] >= 4
     assert 0 < bb["ci_low"] <= bb["ci_high"] and bb["w1"] > 0
@@ -136,3 +141,112 @@ def test_validation(tmp_path):
                                kind="exp", label="tiny", unit="mm", region=(0, 1, 0, 1))
     with pytest.raises(ValueError, match="no valid Voronoi cell"):
         build_report([tiny], tmp_path)
+
+
+# ---------------------------------------------------------------------------
+# The statistical unit is an independent run; labels (issue 14)
+# ---------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def unmatched(tmp_path_factory) -> Path:
+    """A density-matching run (material A) that does not reach ρ = 0.90 in 4 taps."""
+    from granular import tapping
+
+    out = tmp_path_factory.mktemp("unmatched") / "simA"
+    with pytest.raises(tapping.TargetNotReachedError):
+        tapping.match_density(0.90, tolerance=0.005, max_taps=4, max_attempts=1, n=SMALL_N,
+                              material="A", seed=3, period=SMALL_PERIOD, out=out)
+    return out / "run000.gsd"
+
+
+def test_frames_of_one_run_are_one_configuration(compare_inputs, tmp_path):
+    """Taps of one trajectory are pooled into one configuration; the report says so."""
+    g0, g1 = compare_inputs["gsd"]
+    a = read_gsd(g0, [2, 4, 6])  # one run, three frames
+    b = read_gsd(g1, [3, 6])  # the other run
+    comp = compare_groups(a, b, label_a="a", label_b="b", n_ad_resamples=9)
+    assert (comp["runs_a"], comp["packings_a"], comp["configs_a"]) == (1, 3, 1)
+    assert (comp["runs_b"], comp["packings_b"], comp["configs_b"]) == (1, 2, 1)
+    assert comp["unit"] == "run" and comp["permutation_ks"] is None
+    assert comp["permutation_note"].startswith("needs ≥ 2 independent runs per group")
+    assert "1 run (3 packings)" in comp["permutation_note"]
+    # pooling keeps every cell; the block bootstrap of a one-run group uses one frame
+    assert comp["cells_a"] == sum(p.n_valid for p in a)
+    assert {bb["packing"] for bb in comp["block_bootstrap"]} == {a[-1].label, b[-1].label}
+    assert all("one run of" in bb["note"] for bb in comp["block_bootstrap"])
+    # the same frames counted as independent at the user's request: permuted, and labelled
+    free = compare_groups(a, b, n_ad_resamples=9, frames_independent=True)
+    assert free["unit"] == "frame" and (free["configs_a"], free["configs_b"]) == (3, 2)
+    assert free["permutation_ks"]["n_configs_a"] == 3
+    assert "frames_independent" in free["permutation_note"]
+    assert free["block_bootstrap"] == []
+
+
+def test_permutation_test_is_over_runs(compare_inputs):
+    """With 2 runs per group the test sees 2 configurations each: the per-run pooled ζ."""
+    g0, g1 = compare_inputs["gsd"]
+    a = read_gsd(g0, [1, 2]) + read_gsd(g1, [1, 2])
+    b = read_gsd(g0, [5, 6]) + read_gsd(g1, [5, 6])
+    comp = compare_groups(a, b, n_ad_resamples=9)
+    assert (comp["configs_a"], comp["configs_b"]) == (2, 2)
+    per_run = [np.concatenate([p.zeta for p in grp[i:i + 2]]) for grp in (a, b)
+               for i in (0, 2)]
+    ref = stats.permutation_test_configurations(per_run[:2], per_run[2:], statistic="ks")
+    assert comp["permutation_ks"]["pvalue"] == ref.pvalue
+    assert comp["permutation_ks"]["n_permutations"] == 6  # C(4, 2), all enumerated
+    # exact over 2 vs 2: p is a multiple of 1/6 and at least 2/6 (a split and its mirror)
+    assert comp["permutation_ks"]["pvalue"] >= 2 / 6 - 1e-12
+
+
+def test_report_of_two_directories_and_an_unmatched_run(compare_inputs, unmatched, tmp_path):
+    """Same file names in two directories stay apart; runs and packings per group;
+    an unmatched run is never called matched (report, figures' titles, CLI list)."""
+    g0, g1 = compare_inputs["gsd"]
+    packs = load_packings([g0, g1, unmatched], taps=[2, 4])
+    labels = [p.label for p in packs]
+    assert len(set(labels)) == len(labels)
+    # the path below the three files' common parent replaces the shared stem "run000"
+    lab0 = next(lab for lab in labels if lab.endswith("simB0/run000 t=2"))
+    lab1 = next(lab for lab in labels if lab.endswith("simB1/run000 t=2"))
+    rep = build_report(packs, tmp_path / "rep", taps=[2, 4], figures=False, n_ad_resamples=9)
+    js = json.loads(rep.json.read_text(encoding="utf-8"))
+    files = {p["label"]: p["file"] for p in js["packings"]}
+    assert files[lab0].endswith("simB0/run000.gsd") and files[lab1].endswith("simB1/run000.gsd")
+    assert files[lab0] == lab0.replace(" t=2", ".gsd")
+    assert js["group_counts"]["simulation B"] == {"runs": 2, "packings": 4,
+                                                  "configurations": 2, "unit": "run"}
+    assert js["group_counts"]["simulation A"]["runs"] == 1
+    assert js["group_counts"]["simulation A"]["packings"] == 2
+    assert js["frames_independent"] is False
+    comp = js["comparisons"][0]
+    assert comp["permutation_ks"] is None and "independent runs" in comp["permutation_note"]
+    # the unmatched run: its closest ρ over the file's frames, never "matched to"
+    frames = read_gsd(unmatched, all_frames=True)
+    closest = min((f.rho for f in frames), key=lambda r: abs(r - 0.90))
+    want = f"not matched (target ρ = 0.9 ± 0.005, closest ρ {closest:.4f}) at ξ = 3 %"
+    for p in js["packings"]:
+        if p["material"] == "A":
+            assert p["protocol"] == want
+    doc = rep.html.read_text(encoding="utf-8")
+    assert "matched to" not in doc and html.escape(want) in doc
+    text = _text(doc)
+    assert "independent runs" in text and "simB1/run000.gsd" in text
+
+
+def test_matched_label_follows_each_packings_rho(unmatched):
+    """'matched' when |ρ − target| <= tolerance, per packing, else the closest ρ."""
+    frames = read_gsd(unmatched, all_frames=True)
+    params = dict(frames[0].meta["params"])
+    params["target"] = frames[2].rho  # pretend the run aimed at the ρ of tap 2
+    params["tolerance"] = 0.5 * abs(frames[2].rho - frames[1].rho)
+    _label_protocols(frames, params)
+    labels = [f.meta["protocol"] for f in frames]
+    assert labels[2].startswith(f"matched to ρ = {frames[2].rho:g}")
+    assert all(lab.startswith("not matched") and f"closest ρ {frames[2].rho:.4f}" in lab
+               for i, lab in enumerate(labels) if i != 2)
+
+
+def test_cli_lists_the_unmatched_protocol(unmatched, tmp_path, capsys):
+    rc = cli.main([str(unmatched), "--out", str(tmp_path / "r"), "--no-figures"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "not matched (target ρ = 0.9" in out and "matched to" not in out
