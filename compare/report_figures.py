@@ -29,7 +29,7 @@ import matplotlib.pyplot as plt
 import pandas as pd
 
 from compare import figures
-from compare.packing_record import Packing
+from compare.packing_record import Packing, display_paths
 
 __all__ = ["ReportFigure", "make_figures"]
 
@@ -135,16 +135,19 @@ def make_figures(
         by_src: dict[str, dict[int, Packing]] = {}
         for p in sims:
             by_src.setdefault(p.source, {})[int(p.frame)] = p
+        names = display_paths(list(by_src))  # simA/run000.gsd, simB/run000.gsd apart
         for src, by_tap in list(by_src.items())[:2]:
             six = sorted(by_tap)[:6]
             if len(six) < 6:
                 continue
-            p0 = by_tap[six[0]]
-            fig = figures.figure_fig1(by_tap, six, suptitle=f"{Path(src).stem}: material "
-                                      f"{p0.meta.get('material', '?')}, "
-                                      f"{p0.meta.get('protocol', '')}")
-            stem = "fig1_" + _safe_stem(Path(src).stem)
-            keep(fig, stem, f"Voronoi maps of {Path(src).name} at taps "
+            # the run's protocol as its final packing (the matched one, if any) states it
+            last = by_tap[max(by_tap)]
+            name = names[src]
+            fig = figures.figure_fig1(by_tap, six, suptitle=f"{name}: material "
+                                      f"{last.meta.get('material', '?')}, "
+                                      f"{last.meta.get('protocol', '')}")
+            stem = "fig1_" + _safe_stem(name.rsplit(".", 1)[0])
+            keep(fig, stem, f"Voronoi maps of {name} at taps "
                  f"{', '.join(map(str, six))} (paper Fig. 1 style).")
     # ρ(t) of the trajectories
     if rho_runs:

@@ -49,9 +49,11 @@ A cell is *valid* (carries a ζ) only if all of this holds:
 
 On top of that, ``region=(x0, x1, y0, y1)`` keeps only points inside that
 rectangle and ``exclude_within=w`` drops points closer than ``w`` to its edge
-(or, without a region, to the domain boundary): spec §6 asks to exclude the
-cells of disks within 2 d of the measuring region's edge in experiments, i.e.
-``exclude_within=2 * d`` (``compare.config.EXPERIMENT_EXCLUDE_DIAMETERS``).
+(or, without a region, to the domain boundary); with a period the x-distance
+is measured across the seam, and an x-range of a whole period bounds y only.
+spec §6 counts, on both sides, the cells of the disks whose centres lie in the
+measuring region R whose ρ is reported, ``exclude_within =
+compare.config.CELL_REGION_MARGIN_D * d`` (0) (``compare.packing_record.Packing.cells``).
 Status `CellStatus.REGION`.
 
 Degenerate vertices (four or more co-circular points, e.g. a square lattice)
@@ -240,9 +242,8 @@ class VoronoiCells:
         one period means "all x".
     exclude_within : float, optional
         Also exclude points closer than this to the region's edge (or, without
-        a region, to the data domain's boundary), units of ``points``. spec §6
-        for experiments: 2 d (``config.EXPERIMENT_EXCLUDE_DIAMETERS * d``).
-        Default 0.
+        a region, to the data domain's boundary), units of ``points``. spec §6,
+        both sides: ``config.CELL_REGION_MARGIN_D * d``. Default 0.
     probe_radius : float, optional
         Radius of the probe disc that defines the free space (vacuum) around the
         packing, units of ``points``. Default ``config.PROBE_SPACINGS`` times the

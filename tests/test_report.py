@@ -250,3 +250,15 @@ def test_cli_lists_the_unmatched_protocol(unmatched, tmp_path, capsys):
     assert rc == 0
     out = capsys.readouterr().out
     assert "not matched (target ρ = 0.9" in out and "matched to" not in out
+
+
+def test_fig1_of_two_runs_with_the_same_file_name(compare_inputs, tmp_path):
+    """simB0/run000.gsd and simB1/run000.gsd each get their own Fig. 1 (was: one file)."""
+    g0, g1 = compare_inputs["gsd"]
+    taps = [1, 2, 3, 4, 5, 6]
+    packs = load_packings([g0, g1], taps=taps)
+    rep = build_report(packs, tmp_path, taps=taps, max_maps=0, n_ad_resamples=9)
+    fig1 = sorted(s for s in rep.figures if s.startswith("fig1_"))
+    assert fig1 == ["fig1_simB0_run000", "fig1_simB1_run000"]
+    doc = rep.html.read_text(encoding="utf-8")
+    assert "Voronoi maps of simB0/run000.gsd" in doc and "Voronoi maps of simB1/run000.gsd" in doc
