@@ -81,11 +81,12 @@ STATISTICS_TEXT = (
 #: Above the table of single-packing checks: how to read the block bootstrap
 #: (``{block_d}``: the nominal block size in disk diameters, ``BLOCK_SIZE_D``).
 BLOCK_BOOTSTRAP_TEXT = (
-    "A single packing cannot be permuted. Its uncertainty comes from a "
-    "spatial block bootstrap (blocks of {block_d:g} d, fewer for a "
-    "small scan): the 95 % "
+    "A group of one independent run (a single scan, or the taps of one "
+    "simulated run) cannot be permuted. Its uncertainty comes from a "
+    "spatial block bootstrap of one of its packings (the last; blocks of "
+    "{block_d:g} d, fewer for a small scan): the 95 % "
     "interval of W₁ between the packing and the pooled other group, next to "
-    "the W₁ of each packing of the other group against the rest of it (what a "
+    "the W₁ of each run of the other group against the rest of it (what a "
     "member of that ensemble scores). W₁ is biased upward by finite sampling; "
     "compare the interval with the ensemble's own values, not with 0."
 )
