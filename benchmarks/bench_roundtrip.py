@@ -45,6 +45,7 @@ def main(argv=None) -> int:
     # scipy falls back from the exact KS p-value for large samples; harmless here
     warnings.filterwarnings("ignore", message="ks_2samp: Exact calculation unsuccessful")
 
+    from compare import config as ccfg
     from compare.packing_record import packing_from_arrays
     from compare.voronoi import VoronoiCells
     from granular import tapping
@@ -109,7 +110,7 @@ def main(argv=None) -> int:
     t = time.perf_counter()
     for c in chains:
         VoronoiCells(c.true.centers, None, region=c.true.region,
-                     exclude_within=2 * c.true.diameter)
+                     exclude_within=ccfg.CELL_REGION_MARGIN_D * c.true.diameter)
     t_vor = time.perf_counter() - t
     print()
     print(f"render  {t_render:6.1f} s  ({t_render / mpix:.2f} s/Mpx, {mpix:.0f} Mpx)")

@@ -102,6 +102,10 @@ def build_parser() -> argparse.ArgumentParser:
                                      f"it is not exact (default {ccfg.N_PERMUTATIONS})")
     p.add_argument("--seed", type=int, default=ccfg.REPORT_SEED,
                    help=f"seed of all resampling (default {ccfg.REPORT_SEED})")
+    p.add_argument("--frames-independent", action="store_true",
+                   help="treat every saved tap of a run as an independent configuration in "
+                        "the permutation test and the bootstrap (default: one run is one "
+                        "configuration; the report says which)")
     p.add_argument("--no-figures", action="store_true", help="write no figures")
     add_common_options(p, out_default=DEFAULT_OUT,
                        out_help="output directory of the report, the cell table and the figures")
@@ -182,13 +186,15 @@ def _compare(parser, args, out: Path, argv) -> int:
     try:
         rep = build_report(packings, out, taps=args.taps, rho_runs=rho_runs,
                            command=command, seed=args.seed, n_permutations=args.permutations,
-                           figures=not args.no_figures)
+                           figures=not args.no_figures,
+                           frames_independent=args.frames_independent)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    unit = "frames" if args.frames_independent else "runs"
     for c in rep.summary["comparisons"]:
         pk = c["permutation_ks"]
         perm = (f"permutation p = {pk['pvalue']:.3g} ({c['configs_a']} vs {c['configs_b']} "
-                "packings)" if pk else "permutation test: needs >= 2 packings per group")
+                f"{unit})" if pk else f"permutation test: {c['permutation_note']}")
         print(f"  {c['a']} vs {c['b']}: KS D = {c['ks']['statistic']:.4f} "
               f"(pooled p = {c['ks']['pvalue']:.3g}), W1 = {c['wasserstein']['statistic']:.5f}, "
               f"{perm}")

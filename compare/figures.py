@@ -37,6 +37,7 @@ from matplotlib.axes import Axes
 from matplotlib.collections import EllipseCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
+from matplotlib.ticker import FuncFormatter, MultipleLocator
 
 from compare import config
 from compare.compaction import fit_all
@@ -160,6 +161,7 @@ def voronoi_map(
     show_region: bool = True,
     xlim: tuple[float, float] | None = None,
     linewidth: float = 0.25,
+    axes_in_d: bool = False,
 ) -> Axes:
     """Voronoi map of one packing, cells coloured by paper Table 1 class.
 
@@ -183,6 +185,9 @@ def voronoi_map(
         Show only this x range (units of the packing), e.g. to zoom into a wide strip.
     linewidth : float
         Width of cell edges and disk outlines, points.
+    axes_in_d : bool
+        Label the axes in disk diameters instead of the packing's unit, so a
+        scan (mm) and a simulated strip (L) are read on one scale side by side.
 
     Returns
     -------
@@ -222,11 +227,28 @@ def voronoi_map(
                 ax.set_ylim(hi, lo)  # image orientation: y down
         if xlim is not None:
             ax.set_xlim(*xlim)
+        if axes_in_d:
+            in_d = FuncFormatter(lambda v, _pos: f"{v / d:g}")
+            ax.xaxis.set_major_formatter(in_d)
+            ax.yaxis.set_major_formatter(in_d)
+            ax.xaxis.set_major_locator(MultipleLocator(_tick_step(ax.get_xlim(), d)))
+            ax.yaxis.set_major_locator(MultipleLocator(_tick_step(ax.get_ylim(), d)))
+            ax.set_xlabel(f"x [d = {d:.4g} {pk.unit}]")
+            ax.set_ylabel("y [d]")
         if legend:
             ax.legend(handles=class_legend_handles(), loc="upper left",
                       bbox_to_anchor=(1.01, 1.0), frameon=False, handlelength=1.4,
                       borderaxespad=0.0)
     return ax
+
+
+def _tick_step(lim: tuple[float, float], d: float) -> float:
+    """A tick spacing of 1, 2, 5, 10, 20 ... diameters giving about five ticks over ``lim``."""
+    span = abs(lim[1] - lim[0]) / d
+    for step in (1, 2, 5, 10, 20, 50, 100, 200, 500):
+        if span / step <= 8:
+            return step * d
+    return 1000 * d
 
 
 def figure_voronoi_map(packing: Packing, **kwargs) -> Figure:

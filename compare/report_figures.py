@@ -184,7 +184,7 @@ def make_figures(
         for p in chosen:
             if shown >= max_maps:
                 break
-            fig = figures.figure_voronoi_map(p)
+            fig = figures.figure_voronoi_map(p, axes_in_d=True)  # scans and strips alike
             stem = "map_" + _safe_stem(p.label)[:60]
             keep(fig, stem, f"Voronoi map of {p.label} ({key}); cells coloured by paper "
                  "Table 1 class, excluded cells grey and hatched, measuring region dashed.")

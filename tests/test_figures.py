@@ -205,3 +205,16 @@ def test_save_figure_validation(tmp_path):
     with pytest.raises(ValueError, match="plain file name"):
         figures.save_figure(fig, tmp_path, "a/b")
     plt.close(fig)
+
+
+def test_voronoi_maps_of_a_scan_and_a_strip_read_on_one_scale_in_diameters(run):
+    """The report draws every map with axes in disk diameters (issue 14)."""
+    _res, packs = run
+    pk = packs[-1]
+    ax = figures.voronoi_map(pk, axes_in_d=True)
+    assert ax.get_ylabel() == "y [d]" and ax.get_xlabel().startswith("x [d = ")
+    ticks = ax.get_xticks()
+    labels = [ax.xaxis.get_major_formatter()(t, i) for i, t in enumerate(ticks)]
+    np.testing.assert_allclose([float(lb) for lb in labels], ticks / pk.diameter, rtol=1e-9)
+    steps = np.diff(ticks / pk.diameter)
+    assert np.allclose(steps, np.round(steps)) and (steps >= 1).all()  # whole diameters

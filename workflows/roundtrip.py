@@ -6,8 +6,8 @@ dense packing generated in mm) is rendered as a synthetic flatbed scan
 are detected (``imaging.detect.detect_disks``), the detected centres are
 matched to the true ones, and P(ζ) of the detected centres is compared with
 P(ζ) of the true centres, both in the same measuring region with the
-experiment's exclusion rule (spec §6: cells of disks within 2 d of the
-region's edge are dropped). This measures the effect of the whole scanning
+experiment's cell rule (spec §6: the cells of the disks whose centres lie in
+the measuring region count). This measures the effect of the whole scanning
 and detection chain on P(ζ).
 
 What is reported
@@ -364,10 +364,10 @@ def chain_packing(
     true_pk = packing_from_arrays(t_xy, float(truth["d_mm"].median()), kind="exp",
                                   label=f"{scan.label} (true)", unit="mm",
                                   region=scan.region_mm, diameters=truth["d_mm"].to_numpy())
-    # the exclusion distance (2 d) and the probe use the true diameter on both
+    # the cell rule's margin and the probe use the true diameter on both
     # sides, so that they select the same cells: otherwise the detector's
-    # diameter bias (d_bias, ~-0.7 %) moves a few cells across the 2 d line and
-    # the comparison mixes that with the centre errors. ρ uses the detected
+    # diameter bias (d_bias, ~-0.7 %) moves a few cells across the region's
+    # edge and the comparison mixes that with the centre errors. ρ uses the detected
     # diameters (its bias is reported as rho_detected - rho_true).
     det_pk = packing_from_arrays(q_xy, true_pk.diameter, kind="exp",
                                  label=f"{scan.label} (detected)", unit="mm",
