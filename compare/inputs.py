@@ -73,7 +73,7 @@ def load_packings(
 
 
 def _unique_labels(packings: list[Packing]) -> None:
-    """Make equal labels distinct: the file's path below the common parent replaces its stem.
+    """Make labels distinct: the file's path below the common parent replaces a shared stem.
 
     Two packings of ``simA/run000.gsd`` and ``simB/run000.gsd`` at tap 5 are
     both read as ``"run000 t=5"``; they become ``"simA/run000 t=5"`` and
@@ -81,7 +81,13 @@ def _unique_labels(packings: list[Packing]) -> None:
     still repeated (the same file given twice) gets `` (2)``, `` (3)`` ...
     """
     counts = Counter(pk.label for pk in packings)
-    dups = [pk for pk in packings if counts[pk.label] > 1]
+    files_of_stem: dict[str, set[str]] = {}
+    for pk in packings:
+        files_of_stem.setdefault(_stem(pk.source), set()).add(pk.source)
+    # equal labels, or one stem from several files (simA/run000 t=5 and
+    # simB/run000 t=2 would both read "run000 ..."): name the directory too
+    dups = [pk for pk in packings
+            if counts[pk.label] > 1 or len(files_of_stem[_stem(pk.source)]) > 1]
     if not dups:
         return
     names = display_paths([pk.source for pk in dups])
