@@ -14,8 +14,12 @@ code  when
       traceback was saved; it is never printed bare)
 2     a usage error: a bad option value or input (the sentence names the
       value and what was expected)
-130   Ctrl-C (SIGINT): the sentence says what was kept and how to resume
+130   Ctrl-C (SIGINT) or SIGTERM (a scheduler or ``kill`` stopping the
+      job): the sentence says what was kept and how to resume
 ===== ==================================================================
+
+A closed output pipe (``detect ... | head -1``) ends the command quietly with
+exit 1: nobody is left to read a message.
 
 The pieces a command uses:
 
@@ -40,9 +44,11 @@ import argparse
 import contextlib
 import json
 import os
+import signal
 import socket
 import sys
 import tempfile
+import threading
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -293,6 +299,7 @@ def run_command(prog: str, body: Callable[[Command, Sequence[str] | None], int],
         0, 1, 2 or 130 (see the module docstring).
     """
     cmd = Command(prog)
+    previous = _terminate_as_interrupt()
     try:
         return int(body(cmd, argv))
     except SystemExit as exc:  # argparse: --help, --version, usage errors
@@ -312,6 +319,11 @@ def run_command(prog: str, body: Callable[[Command, Sequence[str] | None], int],
     except KeyboardInterrupt:
         print(f"\n{prog}: interrupted; {cmd.on_interrupt}.", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # the reader of stdout went away: say nothing more, leave quietly
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_FAILED
     except OSError as exc:
         if exc.filename is not None:
             reason = exc.strerror or _one_line(exc)
@@ -321,6 +333,20 @@ def run_command(prog: str, body: Callable[[Command, Sequence[str] | None], int],
         return _internal(cmd, exc)
     except Exception as exc:  # the policy: never a bare traceback
         return _internal(cmd, exc)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _terminate_as_interrupt():
+    """Make SIGTERM stop the command like Ctrl-C (checkpoints kept); return the old handler."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_interrupt)
 
 
 def _internal(cmd: Command, exc: BaseException) -> int:

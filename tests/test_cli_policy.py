@@ -12,6 +12,7 @@ import contextlib
 import io
 import json
 import os
+import shlex
 import shutil
 import signal
 import struct
@@ -271,7 +272,8 @@ def uninterrupted(tmp_path_factory):
     return _reproducible(out)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "kill"])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL],
+                         ids=["ctrl-c", "sigterm", "kill"])
 def test_interrupt_at_a_random_moment_then_rerun_gives_every_file_byte_for_byte(
         sig, uninterrupted, tmp_path):
     rng = np.random.default_rng(14 + int(sig))
@@ -284,7 +286,7 @@ def test_interrupt_at_a_random_moment_then_rerun_gives_every_file_byte_for_byte(
         if stopped:
             break
     assert stopped, "the run always finished before it could be interrupted"
-    if sig == signal.SIGINT:
+    if sig in (signal.SIGINT, signal.SIGTERM):
         assert proc.returncode == 130, err
         assert "simulate: interrupted; the finished runs and the checkpoints" in err
         assert "rerun the same command to resume" in err and "Traceback" not in err
@@ -353,3 +355,14 @@ def test_a_tiff_without_resolution_tags_gets_the_default_dpi(tmp_path):
     assert code == 0, err
     meta = json.loads((tmp_path / "o" / "nodpi.json").read_text())
     assert meta["dpi"] == 600.0 and meta["dpi_source"] == "default"
+
+
+def test_a_closed_output_pipe_ends_quietly(tmp_path):
+    """``detect a.png b.png | head -c 0``: no traceback, no message, exit 1."""
+    scans = [ROOT / "fixtures" / "scans" / f
+             for f in ("dark_5mm_600dpi.png", "wall_6mm_600dpi.png")]
+    cmd = (f"{shlex.quote(sys.executable)} -m imaging.cli {' '.join(map(str, scans))} "
+           f"--out {tmp_path / 'o'} --no-progress | head -c 0; exit ${{PIPESTATUS[0]}}")
+    res = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 1 and "Traceback" not in res.stderr, res.stderr
+    assert "Exception ignored" not in res.stderr, res.stderr
