@@ -19,12 +19,13 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from compare.fileio import atomic_path
+from compare.fileio import UnreadableFileError, atomic_path
 
 __all__ = [
     "Checkpoint",
@@ -131,17 +132,18 @@ def load_checkpoint(path: str | os.PathLike) -> Checkpoint:
 
     Raises
     ------
-    ValueError
-        If the file is not a checkpoint of this format.
+    compare.fileio.UnreadableFileError
+        (a ValueError) If the file is not a checkpoint of this format.
     """
     try:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"][()]))
             arrays = {k: z[k] for k in z.files}
-    except (OSError, KeyError, ValueError) as exc:
-        raise ValueError(f"{path} is not a readable tapping checkpoint ({exc}).") from exc
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise UnreadableFileError(
+            f"{path} is not a readable tapping checkpoint ({exc}).") from exc
     if meta.get("format") != FORMAT:
-        raise ValueError(
+        raise UnreadableFileError(
             f"{path} has checkpoint format {meta.get('format')!r}, expected {FORMAT!r}."
         )
     return Checkpoint(

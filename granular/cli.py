@@ -50,6 +50,7 @@ from compare.command_line import (
     EXIT_FAILED,
     EXIT_OK,
     Command,
+    FileProblem,
     OutputLock,
     Parser,
     add_common_options,
@@ -58,7 +59,7 @@ from compare.command_line import (
     tally_line,
 )
 from compare.config import HEX_CLOSE_PACKING
-from compare.fileio import atomic_write_text
+from compare.fileio import UnreadableFileError, atomic_write_text
 from compare.provenance import DISTRIBUTION, package_version
 from compare.regions import too_few_disks_reason
 from granular import config as granular_config
@@ -247,6 +248,24 @@ def _main(cmd: Command, argv: list[str] | None) -> int:
         return _run(cmd, p, a, spec0, specs, out, argv)
 
 
+def _execute_all(a, spec0, specs, out: Path, external: bool, progress: bool) -> list:
+    """Run (or resume, or load) every run: on Dask for several runs, else in this process."""
+    if a.runs > 1 or external:
+        return ensemble.run_ensemble(
+            specs, out,
+            workers=None if external else (a.workers or min(a.runs, os.cpu_count() or 1)),
+            scheduler_address=a.scheduler_address, scheduler_file=a.scheduler_file,
+            checkpoint_every=a.checkpoint_every, progress=progress,
+            keep_packings=False)
+    bar = TapProgress(spec0.total_taps, desc="run 0") if progress else None
+    try:
+        return [execute(spec0, out, checkpoint_every=a.checkpoint_every, progress=bar,
+                        keep_packings=False)]
+    finally:
+        if bar is not None:
+            bar.close()
+
+
 def _run(cmd, p, a, spec0, specs, out, argv) -> int:
     if a.overwrite:
         _overwrite(out)
@@ -255,8 +274,9 @@ def _run(cmd, p, a, spec0, specs, out, argv) -> int:
             check_output(s, out)
     except OutputConflictError as exc:
         p.error(f"{exc.reason}; pass --overwrite to replace it or choose another --out")
-    except ValueError as exc:  # unreadable checkpoint
-        p.error(f"{exc} Pass --overwrite to start afresh")
+    except UnreadableFileError as exc:  # a damaged record or checkpoint of an earlier run
+        raise FileProblem(f"{exc} Pass --overwrite to start afresh, or choose another "
+                          "--out.") from None
     if spec0.mode == "match" and spec0.target > HEX_CLOSE_PACKING:
         print(f"simulate: warning: {not_reached_hint(spec0, None)}; tapping anyway "
               f"up to --max-taps {spec0.max_taps}.", file=sys.stderr)
@@ -266,21 +286,11 @@ def _run(cmd, p, a, spec0, specs, out, argv) -> int:
     external = bool(a.scheduler_address or a.scheduler_file
                     or os.environ.get(ensemble.SCHEDULER_ENV))
     t0 = time.perf_counter()
-    if a.runs > 1 or external:
-        results = ensemble.run_ensemble(
-            specs, out,
-            workers=None if external else (a.workers or min(a.runs, os.cpu_count() or 1)),
-            scheduler_address=a.scheduler_address, scheduler_file=a.scheduler_file,
-            checkpoint_every=a.checkpoint_every, progress=progress,
-            keep_packings=False)
-    else:
-        bar = TapProgress(spec0.total_taps, desc="run 0") if progress else None
-        try:
-            results = [execute(spec0, out, checkpoint_every=a.checkpoint_every,
-                               progress=bar, keep_packings=False)]
-        finally:
-            if bar is not None:
-                bar.close()
+    try:
+        results = _execute_all(a, spec0, specs, out, external, progress)
+    except UnreadableFileError as exc:  # a damaged file of a finished run
+        raise FileProblem(f"{exc} Pass --overwrite to start afresh, or choose another "
+                          "--out.") from None
     wall = time.perf_counter() - t0
     summary = {
         "command": ["simulate", *(sys.argv[1:] if argv is None else argv)],

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from compare.fileio import atomic_path
+from compare.fileio import UnreadableFileError, atomic_path
 from compare.trajectory import partial_path, read_trajectory
 from granular.checkpoint import load_checkpoint, params_hash
 from granular.runspec import RunSpec
@@ -206,18 +206,8 @@ def write_tables(files: RunFiles, table: pd.DataFrame) -> None:
         table[[*keys, *TIMING_COLUMNS]].to_csv(tmp, index=False)
 
 
-def load_complete(files: RunFiles, phash: str, keep_packings: bool) -> RunResult | None:
-    """The finished run stored in ``files`` (None if not finished)."""
-    if not files.json.exists():
-        return None
-    meta = json.loads(files.json.read_text(encoding="utf-8"))
-    if meta.get("params_hash") != phash:
-        raise OutputConflictError(f"{files.json} belongs to a run with other parameters")
-    if not (files.gsd.exists() and files.csv.exists()):
-        raise OutputConflictError(
-            f"{files.json} says the run finished but {files.gsd.name} or {files.csv.name} is "
-            "missing"
-        )
+def _read_table(files: RunFiles) -> pd.DataFrame:
+    """The per-tap table of a finished run, its timings taken from its timing file."""
     df = pd.read_csv(files.csv)  # pandas >= 2 parses floats round-trip exactly
     match = "attempt" in df.columns
     if not match:
@@ -226,8 +216,49 @@ def load_complete(files: RunFiles, phash: str, keep_packings: bool) -> RunResult
         timing = pd.read_csv(files.timing) if files.timing.exists() else None
         df["seconds"] = (timing["seconds"].to_numpy(float)
                          if timing is not None and len(timing) == len(df) else np.nan)
-    table = per_tap_table(df[["attempt", *TABLE_COLUMNS]].to_numpy().tolist(), match)
-    packs = read_trajectory(files.gsd)
+    return per_tap_table(df[["attempt", *TABLE_COLUMNS]].to_numpy().tolist(), match)
+
+
+def _read_json(path: Path) -> dict:
+    """A run's JSON record, or UnreadableFileError naming the file."""
+    try:
+        meta = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise UnreadableFileError(f"{path} is not a readable run record ({exc}).") from None
+    if not isinstance(meta, dict):
+        raise UnreadableFileError(f"{path} is not a run record (a JSON object).")
+    return meta
+
+
+def load_complete(files: RunFiles, phash: str, keep_packings: bool) -> RunResult | None:
+    """The finished run stored in ``files`` (None if not finished).
+
+    Raises
+    ------
+    OutputConflictError
+        The files belong to a run with other parameters, or are incomplete.
+    compare.fileio.UnreadableFileError
+        One of them cannot be read.
+    """
+    if not files.json.exists():
+        return None
+    meta = _read_json(files.json)
+    if meta.get("params_hash") != phash:
+        raise OutputConflictError(f"{files.json} belongs to a run with other parameters")
+    if not (files.gsd.exists() and files.csv.exists()):
+        raise OutputConflictError(
+            f"{files.json} says the run finished but {files.gsd.name} or {files.csv.name} is "
+            "missing"
+        )
+    try:
+        table = _read_table(files)
+        packs = read_trajectory(files.gsd)
+    except UnreadableFileError:
+        raise
+    except Exception as exc:  # pandas and gsd raise many types on a damaged file
+        raise UnreadableFileError(
+            f"the finished run in {files.out} cannot be read back ({type(exc).__name__}: "
+            f"{exc}).") from None
     res = meta.get("result", {})
     return RunResult(
         table=table,
@@ -254,7 +285,7 @@ def check_output(spec: RunSpec, out: str | os.PathLike, stem: str | None = None)
     files = RunFiles(out, stem or f"run{spec.run_index:03d}")
     phash = params_hash(spec.params())
     if files.json.exists():
-        meta = json.loads(files.json.read_text(encoding="utf-8"))
+        meta = _read_json(files.json)
         if meta.get("params_hash") != phash:
             raise OutputConflictError(f"{files.json} belongs to a run with other parameters")
         return "complete"

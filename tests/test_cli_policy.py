@@ -366,3 +366,25 @@ def test_a_closed_output_pipe_ends_quietly(tmp_path):
     res = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=120)
     assert res.returncode == 1 and "Traceback" not in res.stderr, res.stderr
     assert "Exception ignored" not in res.stderr, res.stderr
+
+
+@pytest.mark.parametrize("damage", ["run000.gsd", "run000.json", "run000.csv"])
+def test_a_damaged_file_of_an_earlier_run_exits_1_naming_it(tmp_path, damage):
+    out = tmp_path / "o"
+    args = ["--taps", "1", "--n", N_SMALL, "--seed", "1", "--no-progress", "--out", out]
+    assert _call("simulate", args)[0] == 0
+    (out / damage).write_text("{ damaged")
+    code, _, err = _call("simulate", args)
+    line = err.strip().splitlines()[-1]
+    assert code == 1 and "Traceback" not in err, err
+    assert line.startswith("simulate: error: ") and "--overwrite" in line
+    assert _call("simulate", [*args, "--overwrite"])[0] == 0  # the way out it names works
+
+
+def test_a_damaged_checkpoint_exits_1_naming_it(tmp_path):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "run000.checkpoint.npz").write_bytes(b"PK\x03\x04 truncated")
+    code, _, err = _call("simulate", ["--taps", "1", "--n", N_SMALL, "--no-progress",
+                                      "--out", out])
+    assert code == 1 and f"{out / 'run000.checkpoint.npz'} is not a readable" in err
