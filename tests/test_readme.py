@@ -11,6 +11,7 @@ checked against the headers of the files those commands wrote.
 
 from __future__ import annotations
 
+import importlib
 import os
 import re
 import shlex
@@ -124,3 +125,21 @@ def test_file_formats_section_matches_the_files_written(readme_run):
         assert name in README
     assert (work / "out" / "detect" / "demo_4mm_600dpi.overlay.png").is_file()
     assert (work / "out" / "run" / "simulate.timing.json").is_file()
+
+
+def test_every_python_name_the_readme_mentions_exists():
+    """`package.module.name` in the README resolves (the public API stays where it says)."""
+    names = sorted(set(re.findall(r"`((?:compare|granular|imaging|workflows)(?:\.\w+)+)", README)))
+    assert len(names) >= 5
+    for dotted in names:
+        parts = dotted.split(".")
+        for cut in range(len(parts), 0, -1):  # the longest importable module prefix
+            try:
+                obj = importlib.import_module(".".join(parts[:cut]))
+            except ModuleNotFoundError:
+                continue
+            for attr in parts[cut:]:
+                obj = getattr(obj, attr)
+            break
+        else:
+            raise AssertionError(f"{dotted} does not resolve")
