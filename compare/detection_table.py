@@ -4,8 +4,9 @@
 
 - ``<stem>.disks.csv``: one row per disk, columns :data:`DETECTION_COLUMNS`
   (``x_px, y_px, r_px`` in px, image coordinates of spec §1; ``x_mm, y_mm,
-  d_mm`` in mm; ``score`` in [0, 1]; ``edge`` true for a disk cut by or too
-  close to the image border);
+  d_mm`` in mm, empty for an image without a physical scale; ``score`` in
+  [0, 1]; ``size_class`` the index of the nearest given size class;
+  ``edge`` true for a disk cut by or too close to the image border);
 - ``<stem>.json``: the sidecar (dpi and its source, image size, detector
   parameters, version, measuring region in mm and ρ, counts);
 - ``<stem>.overlay.png``: the scan with the detected circles, for a person.
@@ -44,9 +45,11 @@ __all__ = [
 
 #: Columns of a detection table, in order (spec §8).
 DETECTION_COLUMNS: tuple[str, ...] = ("x_px", "y_px", "r_px", "x_mm", "y_mm", "d_mm", "score",
-                                      "edge")
-#: Columns a table must have to be read: all but the (informative) ``score``.
-REQUIRED_COLUMNS: tuple[str, ...] = tuple(c for c in DETECTION_COLUMNS if c != "score")
+                                      "size_class", "edge")
+#: Columns a table must have to be read: all but the informative ``score`` and
+#: ``size_class`` (added later: tables written before it still read).
+REQUIRED_COLUMNS: tuple[str, ...] = tuple(c for c in DETECTION_COLUMNS
+                                          if c not in ("score", "size_class"))
 #: File-name suffixes of the three outputs of one scan.
 TABLE_SUFFIX = ".disks.csv"
 SIDECAR_SUFFIX = ".json"
@@ -165,6 +168,12 @@ def read_detection(
         num = num.astype(float)
     except (TypeError, ValueError):
         raise ValueError(f"{p}: the coordinate columns must be numbers.") from None
+    if num[["x_mm", "y_mm", "d_mm"]].isna().all().all() and num[["x_px", "y_px", "r_px"]].notna(
+    ).all().all():
+        raise ValueError(
+            f"{p}: the table has no physical scale (detected with --diameter-px and no --dpi: "
+            "its mm columns are empty); run detect again with --dpi to compare it in mm."
+        )
     if not np.all(np.isfinite(num.to_numpy())):
         raise ValueError(f"{p}: the coordinate columns contain NaN or infinite values.")
     edge = df["edge"]

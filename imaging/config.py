@@ -19,6 +19,9 @@ DPI_RANGE = (50.0, 4800.0)  # flatbed scanners offer 50-4800 dpi; outside this t
 # --------------------------------------------------------------------------
 DIAMETER_TOLERANCE_MM = 0.05  # manufacturing tolerance of the cylinders (paper §4: ±0.05 mm)
 DIAMETER_RANGE_MM = (0.5, 50.0)  # a --diameter-mm outside this is certainly a unit error
+# --diameter-px: from the smallest disk the detector handles to a disk filling
+# a large photo (ours; MIN_DIAMETER_PX is checked separately with its reason)
+DIAMETER_RANGE_PX = (1.0, 5000.0)
 # Window searched when the diameter is not given: covers 4-6 mm with margin.
 ESTIMATE_DIAMETER_WINDOW_MM = (3.2, 7.2)  # (ours) 0.8 x 4 mm ... 1.2 x 6 mm
 ESTIMATE_CROP_PX = 1024  # central crop searched for the estimate (~40 disks of 6 mm at 600 dpi)
@@ -53,6 +56,12 @@ HOUGH_MIN_DIST_D = 0.60
 # Contrast stretch percentiles before Hough (ours): maps background and face
 # levels to ~0 and ~255 whatever the exposure, so Canny thresholds are fixed.
 STRETCH_PERCENTILES = (1.0, 99.0)
+# A polarity given by the user is refused when at least this fraction of at
+# least this many first-pass circles is brighter/darker the other way round:
+# with relative thresholds the wrong polarity would fit the disks'
+# surroundings (on the dark-disk fixture 19 of 25 at 1.08 r; ours).
+POLARITY_CONTRADICTION = 0.9  # fraction of circles (ours)
+POLARITY_MIN_SAMPLE = 10  # circles: fewer say too little (ours)
 
 # --------------------------------------------------------------------------
 # Tiling (bounded memory for a full A4 at 600 dpi, 4960 x 7016 px)
@@ -117,11 +126,25 @@ RIM_ITERATIONS = 12  # Levenberg–Marquardt iterations per start (ours; converg
 # Quality score and false-detection removal
 # --------------------------------------------------------------------------
 # score = (accepted-ray fraction / SCORE_RAYS_FULL, capped at 1)
-#         x exp(-(fit rms / SCORE_RMS_PX)^2) x min(1, contrast / median contrast)
+#         x exp(-(fit rms / τ)^2) x min(1, contrast / median contrast)
+# with τ and the median contrast measured on the image's own candidates
+# (imaging/acceptance.py): no absolute pixel constant decides whether a disk exists.
 SCORE_RAYS_FULL = 0.5  # half the rim free of neighbours counts as fully visible (ours)
-SCORE_RMS_PX = 0.5  # a good disk fits its edge points to ~0.1-0.2 px rms (measured)
+# τ = RMS_SCALE_FACTOR x the median fit rms of the image's plausible candidates:
+# the typical disk keeps exp(-1/9) = 0.9, one fitting 3x worse than its peers
+# exp(-1) = 0.37 (ours). Synthetic scans fit to ~0.15 px (τ ≈ 0.45 px, close to
+# the 0.5 px once fixed here), camera photos to ~0.6-1 px (measured).
+RMS_SCALE_FACTOR = 3.0
+# Bounds on that median, x the nominal radius: a perfectly sharp image still
+# has a pixel-level edge scatter (0.002 r = 0.09 px at r = 47 px), and an
+# image whose candidates fit worse than 5 % of r on average holds no circles
+# to learn from (ours; coins: 0.02-0.04 r, beads 0.014 r, measured).
+RMS_FLOOR_R = 0.002  # x r (ours, see above)
+RMS_MAX_R = 0.05  # x r (ours, see above)
 MIN_SCORE = 0.15  # below: rejected as a false detection (ours, measured on dust/scratches)
-RADIUS_WINDOW_R = (0.85, 1.15)  # refined radius must lie in this window x expected r (ours)
+DOUBTFUL_SCORE = 0.4  # accepted, but below this: listed for a person to check (ours)
+RADIUS_WINDOW_R = (0.85, 1.15)  # refined radius must lie in this window x the nearest size
+# class (one size, a list) or of the given range's ends (ours)
 MAX_SHIFT_R = 0.35  # refined centre may move at most this x r from the first pass (ours)
 # A bright region left uncovered by the accepted circles, of this range x πr²,
 # is refined as a disk the first pass missed (Hough dropped ~1 in 3 000, measured).

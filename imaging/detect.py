@@ -84,14 +84,15 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 import pandas as pd
-from PIL import Image, UnidentifiedImageError
 from scipy.spatial import cKDTree
 
-from compare.config import MM_PER_INCH
 from compare.detection_table import DETECTION_COLUMNS
 from imaging import config
 from imaging._pairs import drop_later_of_pairs
 from imaging._refine_kernel import OK, PHI_TABLE, measure_rims, refine_circles
+from imaging.acceptance import expected_radius, population_reference, score_candidates
+from imaging.scanfile import as_grey, file_dpi, read_scan
+from imaging.sizes import resolve_sizes
 from imaging.units import check_dpi
 from imaging.units import px_per_mm as px_per_mm_at
 
@@ -109,11 +110,20 @@ _N_THREADS = max(1, min(4, os.cpu_count() or 1))  # refinement threads (the kern
 
 @dataclass(frozen=True)
 class DetectorParams:
-    """Resolved detector settings for one scan (recorded in the JSON sidecar)."""
+    """Resolved detector settings for one scan (recorded in the JSON sidecar).
 
-    dpi: float
-    diameter_mm: float
+    Lengths in px unless the name says mm; ``dpi`` and the mm fields are None
+    for an image without a physical scale (sizes given in px, no dpi).
+    """
+
+    dpi: float | None
+    diameter_mm: float | None  # nominal (single size; geometric mean of a list/range)
     diameter_source: str  # "given" or "estimated"
+    diameter_px: float  # nominal diameter (px)
+    size_kind: str  # "single", "classes" (bidisperse, ...) or "range" (polydisperse)
+    size_unit: str  # unit the sizes were given in: "mm" or "px"
+    sizes: tuple  # the given sizes in that unit (classes or the two ends of the range)
+    sizes_px: tuple  # the same in px
     radius_px: float
     polarity: str  # "bright" or "dark" disks
     hough_scale: float
@@ -124,97 +134,8 @@ class DetectorParams:
     hough_param2: float
     n_rays: int
     tile_core_px: int
-
-
-# ---------------------------------------------------------------------------
-# input
-# ---------------------------------------------------------------------------
-def read_scan(path: str | os.PathLike) -> np.ndarray:
-    """Read a scan (TIFF, PNG, JPEG, ...; 8 or 16 bit; grey or colour) as a 2-D grey array.
-
-    Parameters
-    ----------
-    path : str or path-like
-        Image file.
-
-    Returns
-    -------
-    ndarray, shape (rows, columns)
-        uint8 for 8-bit files, uint16 for 16-bit files; colour is converted
-        to grey with the ITU-R BT.601 weights (OpenCV's ``cvtColor``).
-
-    Raises
-    ------
-    ValueError
-        If the file does not exist, cannot be decoded as an image, or is empty.
-    """
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise ValueError(f"{path}: no such file.")
-    if os.path.getsize(path) == 0:
-        raise ValueError(f"{path}: the file is empty (0 bytes).")
-    img = cv2.imread(path, cv2.IMREAD_ANYDEPTH | cv2.IMREAD_ANYCOLOR)
-    if img is None:
-        raise ValueError(f"{path}: not a readable image (expected TIFF, PNG or JPEG).")
-    return as_grey(img, name=path)
-
-
-def file_dpi(path: str | os.PathLike) -> float | None:
-    """Resolution recorded in an image file's header (PNG pHYs, TIFF, JPEG JFIF), or None.
-
-    Scanners write it; a file without one gives None. PNG stores pixels per
-    metre as an integer, so values within 0.01 of a whole dpi are rounded.
-
-    Raises
-    ------
-    ValueError
-        If the file records different x and y resolutions (non-square pixels:
-        pass the dpi explicitly after resampling).
-    """
-    try:
-        with Image.open(path) as im:
-            dpi = im.info.get("dpi")
-    except (OSError, UnidentifiedImageError):
-        return None
-    if not dpi:
-        return None
-    vals = [float(v) for v in (dpi if isinstance(dpi, (tuple, list)) else (dpi, dpi))][:2]
-    vals = [round(v) if abs(v - round(v)) < 0.01 else v for v in vals]
-    if not all(np.isfinite(v) and v > 0 for v in vals):
-        return None
-    if abs(vals[0] - vals[-1]) > 1e-3 * vals[0]:
-        raise ValueError(
-            f"{os.fspath(path)}: the file records x and y resolutions {vals[0]:g} and "
-            f"{vals[-1]:g} dpi; non-square pixels are not supported."
-        )
-    return float(vals[0])
-
-
-def as_grey(image: np.ndarray, name: str = "image") -> np.ndarray:
-    """Return a 2-D grey view/copy of ``image`` (uint8, uint16 or float32), validating it."""
-    img = np.asarray(image)
-    if img.ndim == 3 and img.shape[2] in (3, 4):
-        if img.dtype not in (np.uint8, np.uint16, np.float32):
-            img = img.astype(np.float32)
-        code = cv2.COLOR_BGR2GRAY if img.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
-        img = cv2.cvtColor(img, code)
-    elif img.ndim == 3 and img.shape[2] == 1:
-        img = img[:, :, 0]
-    if img.ndim != 2:
-        raise ValueError(
-            f"{name}: expected a 2-D grey or 3-channel colour image, got shape {img.shape}."
-        )
-    if img.size == 0:
-        raise ValueError(f"{name}: the image is empty (shape {img.shape}).")
-    if img.dtype == np.bool_ or not (
-        np.issubdtype(img.dtype, np.integer) or np.issubdtype(img.dtype, np.floating)
-    ):
-        raise ValueError(f"{name}: expected integer or float pixels, got dtype {img.dtype}.")
-    if img.dtype not in (np.uint8, np.uint16, np.float32):
-        img = img.astype(np.float32)
-    if img.dtype == np.float32 and not np.all(np.isfinite(img)):
-        raise ValueError(f"{name}: the image contains NaN or infinite pixels.")
-    return np.ascontiguousarray(img)
+    rms_scale_px: float  # fit-residual scale of the score, measured on this image
+    blur_sigma_px: float | None  # the image's edge blur σ, measured (None: too few disks)
 
 
 # ---------------------------------------------------------------------------
@@ -222,24 +143,32 @@ def as_grey(image: np.ndarray, name: str = "image") -> np.ndarray:
 # ---------------------------------------------------------------------------
 def detect_disks(
     image: np.ndarray,
-    dpi: float = config.DEFAULT_DPI,
-    diameter_mm: float | None = None,
+    dpi: float | None = config.DEFAULT_DPI,
+    diameter_mm=None,
     *,
+    diameter_px=None,
     polarity: str = "auto",
     tile_px: int = config.TILE_CORE_PX,
     first_pass: bool = False,
 ) -> pd.DataFrame:
-    """Detect disks in a scan.
+    """Detect disks in a scan or photograph.
 
     Parameters
     ----------
     image : ndarray, shape (rows, columns) or (rows, columns, 3|4)
         The scan, any integer or float dtype; colour is converted to grey.
-    dpi : float, optional
-        Scan resolution in dots per inch (mm = px · 25.4 / dpi).
-    diameter_mm : float, optional
-        Nominal disk diameter (mm). Estimated from the image when omitted
-        (see :func:`estimate_diameter`).
+    dpi : float or None, optional
+        Scan resolution in dots per inch (mm = px · 25.4 / dpi). None: the
+        image has no physical scale (then give ``diameter_px``; the mm
+        columns are NaN).
+    diameter_mm : float, sequence of float or str, optional
+        Nominal disk diameter (mm): one size (``4``), size classes of a
+        bidisperse packing (``[4, 6]`` or ``"4,6"``) or the range of a
+        polydisperse one (``"3.5-6.5"``). Estimated from the image when
+        neither it nor ``diameter_px`` is given (:func:`estimate_diameter`;
+        one size only).
+    diameter_px : float, sequence of float or str, optional
+        The same in px, for images without a physical scale.
     polarity : {"auto", "bright", "dark"}, optional
         Whether disks are brighter or darker than the background; ``"auto"``
         measures it.
@@ -253,81 +182,97 @@ def detect_disks(
     -------
     pandas.DataFrame
         One row per disk, sorted by y then x: ``x_px, y_px, r_px`` (px),
-        ``x_mm, y_mm, d_mm`` (mm), ``score`` (quality in [0, 1]: fraction of
-        the rim seen, fit residual and edge contrast), ``edge`` (bool: the
-        disk is cut by the image border or within ``EDGE_MARGIN_PX`` of it).
-        ``df.attrs["params"]`` holds the resolved :class:`DetectorParams` as a
-        dict, ``df.attrs["rejected"]`` the number of first-pass circles
-        rejected by the clean-up.
+        ``x_mm, y_mm, d_mm`` (mm; NaN without a scale), ``score`` (quality
+        in [0, 1]: fraction of the rim seen, fit residual and edge contrast,
+        each relative to this image's population of disks), ``size_class``
+        (index of the nearest given size class, 0 = smallest; 0 for one size
+        or a range), ``edge`` (bool: the disk is cut by the image border or
+        within ``EDGE_MARGIN_PX`` of it). ``df.attrs["params"]`` holds the
+        resolved :class:`DetectorParams` as a dict, ``df.attrs["rejected"]``
+        the number of first-pass circles rejected by the clean-up and
+        ``df.attrs["doubtful"]`` the row indices of low-score disks.
 
     Raises
     ------
     ValueError
-        On an empty or mis-shaped image, a dpi or diameter out of range, an
-        image too small for one disk, or a featureless image whose diameter
-        cannot be estimated.
+        On an empty or mis-shaped image, a dpi or diameter out of range, mm
+        without a dpi, an image too small for one disk, or a featureless image
+        whose diameter cannot be estimated.
     """
     img = as_grey(image)
-    dpi = check_dpi(dpi)
+    if dpi is not None:
+        dpi = check_dpi(dpi)
+    elif diameter_px is None:
+        raise ValueError("an image without a scale (dpi None) needs diameter_px.")
     if polarity not in ("auto", "bright", "dark"):
         raise ValueError(f"polarity must be 'auto', 'bright' or 'dark', got {polarity!r}.")
     if not (isinstance(tile_px, (int, np.integer)) and tile_px >= 256):
         raise ValueError(f"tile_px must be an integer ≥ 256 px, got {tile_px!r}.")
-    px_per_mm = px_per_mm_at(dpi)
     if min(img.shape) < config.MIN_IMAGE_SIDE_PX:
         raise ValueError(
             f"image of {img.shape[1]} x {img.shape[0]} px is too small; each side must be "
             f"≥ {config.MIN_IMAGE_SIDE_PX} px."
         )
-    if diameter_mm is None:
+    if diameter_mm is None and diameter_px is None:
         diameter_mm = estimate_diameter(img, dpi)
         source = "estimated"
     else:
-        diameter_mm = _check_diameter(diameter_mm, dpi)
         source = "given"
-    radius = 0.5 * diameter_mm * px_per_mm
-    if min(img.shape) < 1.2 * radius:
+    sizes = resolve_sizes(diameter_mm, diameter_px, dpi)
+    if min(img.shape) < 2.4 * sizes.r_lo:
         raise ValueError(
             f"image of {img.shape[1]} x {img.shape[0]} px is smaller than one disk "
-            f"({2 * radius:.0f} px for {diameter_mm} mm at {dpi:g} dpi)."
+            f"({sizes.diameters_px[0]:.0f} px across)."
         )
 
-    circles, hp, small = _hough_tiled(img, radius, int(tile_px))
+    circles, hp, small = _hough_tiled(img, sizes.r_lo, sizes.r_hi, int(tile_px))
     sign = _polarity_sign(img, circles, polarity)
+    df, n_rejected, measured = _refine_and_clean(img, small, sign, circles, sizes, first_pass)
+    px_per_mm = px_per_mm_at(dpi) if dpi is not None else np.nan
     params = DetectorParams(
         dpi=dpi,
-        diameter_mm=float(diameter_mm),
+        diameter_mm=None if dpi is None else float(sizes.nominal_px / px_per_mm),
         diameter_source=source,
-        radius_px=float(radius),
+        diameter_px=float(sizes.nominal_px),
+        size_kind=sizes.kind,
+        size_unit=sizes.unit,
+        sizes=tuple(float(v) for v in sizes.values),
+        sizes_px=tuple(float(v) for v in sizes.diameters_px),
+        radius_px=0.5 * float(sizes.nominal_px),
         polarity="bright" if sign > 0 else "dark",
         n_rays=config.N_RAYS,
         tile_core_px=int(tile_px),
         **hp,
+        **measured,
     )
-    df, n_rejected = _refine_and_clean(img, small, sign, circles, radius, first_pass)
     df["x_mm"] = df["x_px"] / px_per_mm
     df["y_mm"] = df["y_px"] / px_per_mm
     df["d_mm"] = 2.0 * df["r_px"] / px_per_mm
+    df["size_class"] = sizes.class_of(df["r_px"].to_numpy()).astype(int)
     df = df[list(DETECTION_COLUMNS) + (["x0_px", "y0_px", "r0_px"] if first_pass else [])]
     df.attrs["params"] = params.__dict__.copy()
     df.attrs["rejected"] = int(n_rejected)
+    df.attrs["doubtful"] = [int(i) for i in np.flatnonzero(df["score"] < config.DOUBTFUL_SCORE)]
     return df
 
 
 def locate_file(
     path: str | os.PathLike,
     dpi: float | None = None,
-    diameter_mm: float | None = None,
+    diameter_mm=None,
     **kwargs,
 ) -> pd.DataFrame:
     """Read a scan file (see :func:`read_scan`) and detect its disks (see :func:`detect_disks`).
 
-    ``dpi=None`` takes the resolution from the file's header (:func:`file_dpi`),
-    else :data:`imaging.config.DEFAULT_DPI`.
+    ``dpi=None`` takes the resolution from the file's header (:func:`file_dpi`;
+    a camera photo's tag is no scale), else :data:`imaging.config.DEFAULT_DPI`
+    unless ``diameter_px`` is given, in which case the image has no scale.
     """
     image = read_scan(path)
     if dpi is None:
-        dpi = file_dpi(path) or config.DEFAULT_DPI
+        dpi = file_dpi(path)
+        if dpi is None and kwargs.get("diameter_px") is None:
+            dpi = config.DEFAULT_DPI
     return detect_disks(image, dpi=dpi, diameter_mm=diameter_mm, **kwargs)
 
 
@@ -362,10 +307,10 @@ def estimate_diameter(image: np.ndarray, dpi: float = config.DEFAULT_DPI) -> flo
     r_guess = _distance_transform_radius(crop)
     if r_guess is None or not (0.4 * lo_mm * px_per_mm <= r_guess <= 0.6 * hi_mm * px_per_mm):
         raise ValueError(fail)
-    circles, _, _ = _hough_tiled(crop, r_guess, config.TILE_CORE_PX)
+    circles, _, _ = _hough_tiled(crop, r_guess, r_guess, config.TILE_CORE_PX)
     if len(circles) >= 3:
         sign = _polarity_sign(crop, circles, "auto")
-        res = _refine_two_pass(crop, sign, circles, r_guess)
+        res, _ = _refine_two_pass(crop, sign, circles, r_guess)
         good = res[:, 8] == OK
         good &= res[:, 3] >= 2 * config.MIN_RAYS_FRACTION * config.N_RAYS
         if good.sum() >= 3:
@@ -396,26 +341,6 @@ def _distance_transform_radius(crop: np.ndarray) -> float | None:
 
 
 # ---------------------------------------------------------------------------
-# validation helpers
-# ---------------------------------------------------------------------------
-def _check_diameter(diameter_mm, dpi: float) -> float:
-    lo, hi = config.DIAMETER_RANGE_MM
-    try:
-        value = float(diameter_mm)
-    except (TypeError, ValueError):
-        raise ValueError(f"diameter_mm must be a length in mm, got {diameter_mm!r}.") from None
-    if not (np.isfinite(value) and lo <= value <= hi):
-        raise ValueError(f"diameter_mm must lie in [{lo:g}, {hi:g}] mm, got {diameter_mm!r}.")
-    d_px = value * dpi / MM_PER_INCH
-    if d_px < config.MIN_DIAMETER_PX:
-        raise ValueError(
-            f"{value:g} mm at {dpi:g} dpi is {d_px:.1f} px across; the detector needs disks of "
-            f"≥ {config.MIN_DIAMETER_PX:g} px (raise the dpi)."
-        )
-    return value
-
-
-# ---------------------------------------------------------------------------
 # first pass
 # ---------------------------------------------------------------------------
 def _range(img: np.ndarray) -> float:
@@ -438,29 +363,29 @@ def _stretch_u8(tile: np.ndarray) -> np.ndarray:
     return cv2.convertScaleAbs(tile, alpha=scale, beta=-lo * scale)
 
 
-def _hough_tiled(img, radius, tile):
+def _hough_tiled(img, r_lo, r_hi, tile):
     """First-pass circles over all tiles: (circles (N, 3) in full-resolution px, params, small).
 
-    The scan is downscaled once to an expected radius of
-    ``HOUGH_TARGET_RADIUS_PX`` (``small``, also returned for the fill-in
+    ``r_lo``, ``r_hi``: smallest and largest expected radius (px; equal for
+    one size). The scan is downscaled once so that the smallest expected
+    radius is ``HOUGH_TARGET_RADIUS_PX`` (``small``, also returned for the fill-in
     step). Each tile of it (core ``tile`` full-resolution px plus an overlap
     of ``TILE_OVERLAP_D`` d) is contrast stretched, blurred and passed to
     ``cv2.HoughCircles`` (HOUGH_GRADIENT); only circles whose centre lies in
     the tile's core are kept, so every disk is reported by one tile.
     """
     rows, cols = img.shape
-    scale = min(1.0, config.HOUGH_TARGET_RADIUS_PX / radius)
+    scale = min(1.0, config.HOUGH_TARGET_RADIUS_PX / r_lo)
     small = img
     if scale < 1.0:
         size = (max(1, round(cols * scale)), max(1, round(rows * scale)))
         small = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
     sy, sx = rows / small.shape[0], cols / small.shape[1]
-    r_h = radius / sx
-    min_r = int(np.floor(config.HOUGH_MIN_RADIUS_R * r_h))
-    max_r = int(np.ceil(config.HOUGH_MAX_RADIUS_R * r_h))
-    min_dist = config.HOUGH_MIN_DIST_D * 2.0 * r_h
+    min_r = int(np.floor(config.HOUGH_MIN_RADIUS_R * r_lo / sx))
+    max_r = int(np.ceil(config.HOUGH_MAX_RADIUS_R * r_hi / sx))
+    min_dist = config.HOUGH_MIN_DIST_D * 2.0 * r_lo / sx
     param2 = config.HOUGH_VOTES_FRACTION * 2.0 * np.pi * max(min_r, 1)
-    margin = int(np.ceil(config.TILE_OVERLAP_D * 2.0 * r_h))
+    margin = int(np.ceil(config.TILE_OVERLAP_D * 2.0 * r_hi / sx))
     t = max(1, round(tile / sx))
     h, w = small.shape
     found = []
@@ -501,12 +426,33 @@ def _hough_tiled(img, radius, tile):
 
 
 def _polarity_sign(img, circles, polarity) -> float:
-    if polarity == "bright":
-        return 1.0
-    if polarity == "dark":
-        return -1.0
+    """+1 for bright disks, -1 for dark ones: given, or measured on the first-pass circles.
+
+    The median grey level at half the radius is compared with that just
+    outside the rim (1.08 r), on up to 200 circles. A given polarity that
+    at least ``POLARITY_CONTRADICTION`` of ≥ ``POLARITY_MIN_SAMPLE`` circles
+    contradict is refused (it would fit the disks' surroundings).
+    """
+    diffs = _polarity_diffs(img, circles)
+    measured = 1.0 if (not diffs.size or np.median(diffs) >= 0) else -1.0
+    if polarity == "auto":
+        return measured
+    sign = 1.0 if polarity == "bright" else -1.0
+    against = float(np.mean(sign * diffs < 0)) if diffs.size else 0.0
+    if diffs.size >= config.POLARITY_MIN_SAMPLE and against >= config.POLARITY_CONTRADICTION:
+        other = "dark" if sign > 0 else "bright"
+        raise ValueError(
+            f"polarity {polarity!r} contradicts the image: {100 * against:.0f} % of the "
+            f"{diffs.size} candidate disks are {other}er than their surroundings (use "
+            f"polarity 'auto' or {other!r})."
+        )
+    return sign
+
+
+def _polarity_diffs(img, circles) -> np.ndarray:
+    """Inside-minus-outside grey level of up to 200 first-pass circles (see _polarity_sign)."""
     if len(circles) == 0:
-        return 1.0
+        return np.zeros(0)
     rng = np.random.default_rng(0)
     pick = circles[rng.permutation(len(circles))[:200]]
     th = np.linspace(0, 2 * np.pi, 32, endpoint=False)
@@ -523,9 +469,7 @@ def _polarity_sign(img, circles, polarity) -> float:
         vin = img[np.rint(yi[ok]).astype(int), np.rint(xi[ok]).astype(int)].astype(float)
         vout = img[np.rint(yo[ok]).astype(int), np.rint(xo[ok]).astype(int)].astype(float)
         diffs.append(np.median(vin) - np.median(vout))
-    if not diffs:
-        return 1.0
-    return 1.0 if np.median(diffs) >= 0 else -1.0
+    return np.asarray(diffs, dtype=float)
 
 
 # ---------------------------------------------------------------------------
@@ -578,7 +522,12 @@ def _refine_chunk(img, sign, c, band, n_rays, step):
 
 
 def _refine_two_pass(img, sign, circles, radius):
-    """Coarse pass (few rays, wide band) then fine pass (many rays, narrow band)."""
+    """Coarse pass (few rays, wide band) then fine pass (many rays, narrow band), outer edge.
+
+    ``radius``: expected radius (px), scalar or one per circle. Returns the
+    kernel output (N, 9) and the image's blur σ (px) measured on the rims
+    (None when too few disks had a clean rim).
+    """
     if img.dtype != np.uint8 and img.dtype != np.float32:  # two kernel specialisations only
         img = img.astype(np.float32)
     n = len(circles)
@@ -602,7 +551,7 @@ def _outer_edge(img, sign, res, radius):
     """
     ok = res[:, 8] == OK
     if not ok.any():
-        return res
+        return res, None
     w_max = max(config.RIM_MAX_WIDTH_MIN_PX, config.RIM_MAX_WIDTH_R * float(np.median(radius)))
 
     def run(sel, sg_lo, sg_hi):
@@ -637,7 +586,7 @@ def _outer_edge(img, sign, res, radius):
     free = run(sample, *config.RIM_SIGMA_RANGE_PX)
     good = free[:, 4] == 0
     if not good.any():
-        return res
+        return res, None
     sigma = float(np.median(free[good, 2]))
     # 2. every disk with that σ
     rim = _run_chunks(lambda sl: run(sl, sigma, sigma), len(res))
@@ -646,7 +595,7 @@ def _outer_edge(img, sign, res, radius):
     fallback = float(np.median(offset[fitted])) if fitted.any() else 0.0
     res = res.copy()
     res[ok, 2] += np.where(fitted[ok], offset[ok], fallback)
-    return res
+    return res, sigma
 
 
 def _run_chunks(fn, n):
@@ -660,17 +609,26 @@ def _run_chunks(fn, n):
         return np.concatenate(list(pool.map(fn, slices)))
 
 
-def _refine_and_clean(img, small, sign, circles, radius, keep_first_pass):
-    """Refine, score, reject, fill in missed disks, dedupe, flag edges; (DataFrame, n rejected)."""
+def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass):
+    """Refine, score, reject, fill in missed disks, dedupe, flag edges.
+
+    Returns (DataFrame, n rejected, measured) where ``measured`` holds what
+    was measured on this image (``rms_scale_px``, ``blur_sigma_px``).
+    """
     n0 = len(circles)
     floor = config.MIN_CONTRAST_FRACTION * _range(img)
-    res, score, good = _refine_and_score(img, sign, circles, radius, floor, None)
+    r_exp = expected_radius(circles[:, 2], sizes)
+    res, sigma = _refine_two_pass(img, sign, circles, r_exp) if n0 else (np.zeros((0, 9)), None)
+    ref = population_reference(res, sizes)
+    score, good = score_candidates(res, circles, r_exp, sizes, ref, floor)
     first = circles
-    # disks the first pass missed: bright regions no accepted circle covers
-    med_contrast = float(np.median(res[good, 6] - res[good, 7])) if good.any() else None
-    extra = _uncovered_blobs(img.shape, small, sign, res[good, :3], radius)
+    # disks the first pass missed: bright regions no accepted circle covers,
+    # judged against the same population reference
+    extra = _uncovered_blobs(img.shape, small, sign, res[good, :3], sizes)
     if len(extra):
-        res2, score2, good2 = _refine_and_score(img, sign, extra, radius, floor, med_contrast)
+        r_exp2 = expected_radius(extra[:, 2], sizes)
+        res2, _ = _refine_two_pass(img, sign, extra, r_exp2)
+        score2, good2 = score_candidates(res2, extra, r_exp2, sizes, ref, floor)
         res = np.concatenate([res, res2])
         score = np.concatenate([score, score2])
         good = np.concatenate([good, good2])
@@ -682,7 +640,9 @@ def _refine_and_clean(img, small, sign, circles, radius, keep_first_pass):
     if len(idx) > 1:
         order = idx[np.argsort(-score[idx], kind="stable")]
         pts = np.column_stack([x[order], y[order]])
-        pairs = cKDTree(pts).query_pairs(config.DUPLICATE_DIST_R * radius, output_type="ndarray")
+        pairs = cKDTree(pts).query_pairs(
+            config.DUPLICATE_DIST_R * sizes.r_lo, output_type="ndarray"
+        )
         alive = np.ones(len(order), dtype=bool)
         drop_later_of_pairs(pairs, alive)
         idx = order[alive]
@@ -698,43 +658,24 @@ def _refine_and_clean(img, small, sign, circles, radius, keep_first_pass):
     df = pd.DataFrame({"x_px": xi, "y_px": yi, "r_px": ri, "score": score[idx], "edge": edge})
     for c in ("x_mm", "y_mm", "d_mm"):
         df[c] = 0.0
+    df["size_class"] = 0
     if keep_first_pass:
         df["x0_px"], df["y0_px"], df["r0_px"] = first[idx, 0], first[idx, 1], first[idx, 2]
     df = df.sort_values(["y_px", "x_px"], ignore_index=True)
-    return df, n0 - len(df)
+    measured = {"rms_scale_px": ref.rms_scale_px, "blur_sigma_px": sigma}
+    return df, n0 - len(df), measured
 
 
-def _refine_and_score(img, sign, circles, radius, contrast_floor, med_contrast):
-    """Refine circles; return (kernel output, score in [0, 1], accepted mask)."""
-    if len(circles) == 0:
-        return np.zeros((0, 9)), np.zeros(0), np.zeros(0, dtype=bool)
-    res = _refine_two_pass(img, sign, circles, radius)
-    ok = res[:, 8] == OK
-    x, y, r = res[:, 0], res[:, 1], res[:, 2]
-    rms = res[:, 5]
-    contrast = res[:, 6] - res[:, 7]
-    if med_contrast is None:
-        med_contrast = float(np.median(contrast[ok])) if ok.any() else 1.0
-    score = (
-        np.minimum(res[:, 3] / config.N_RAYS / config.SCORE_RAYS_FULL, 1.0)
-        * np.exp(-((rms / config.SCORE_RMS_PX) ** 2))
-        * np.clip(contrast / max(med_contrast, 1e-9), 0.0, 1.0)
-    )
-    lo, hi = config.RADIUS_WINDOW_R
-    shift = np.hypot(x - circles[:, 0], y - circles[:, 1])
-    good = ok & (r >= lo * radius) & (r <= hi * radius) & (shift <= config.MAX_SHIFT_R * radius)
-    good &= (score >= config.MIN_SCORE) & (contrast >= contrast_floor)
-    return res, score, good
-
-
-def _uncovered_blobs(shape, small, sign, accepted, radius):
-    """Centres (N, 3) of disk-sized bright regions that no accepted circle covers.
+def _uncovered_blobs(shape, small, sign, accepted, sizes):
+    """Circles (N, 3) at disk-sized bright regions that no accepted circle covers.
 
     On the Hough-scale image ``small`` (thresholded with Otsu), the accepted
     circles (grown by 2 px) are erased; every remaining connected region of
-    ``FILL_IN_AREA`` x πr² is a candidate at its centroid (moved out to the
-    chord when the region touches the border: a cut disk): a disk the Hough
-    pass missed (1 disk in ~3 000 in bench_detect.py before this step).
+    ``FILL_IN_AREA`` x πr² (r from the smallest to the largest expected
+    radius) is a candidate at its centroid (moved out to the chord when the
+    region touches the border: a cut disk), with the radius of a disk of its
+    area: a disk the Hough pass missed (1 disk in ~3 000 in bench_detect.py
+    before this step).
     """
     u8 = _stretch_u8(small)
     if sign < 0:
@@ -749,23 +690,21 @@ def _uncovered_blobs(shape, small, sign, accepted, radius):
         cv2.circle(fg, c, round((r / sx + 2.0) * 16), 0, -1, cv2.LINE_8, 4)
     fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     n, _, stats, cent = cv2.connectedComponentsWithStats(fg, connectivity=8)
-    area_disk = np.pi * (radius / sx) ** 2
     lo, hi = config.FILL_IN_AREA
-    keep = [
-        k for k in range(1, n) if lo * area_disk <= stats[k, cv2.CC_STAT_AREA] <= hi * area_disk
-    ]
+    a_lo, a_hi = lo * np.pi * (sizes.r_lo / sx) ** 2, hi * np.pi * (sizes.r_hi / sx) ** 2
+    keep = [k for k in range(1, n) if a_lo <= stats[k, cv2.CC_STAT_AREA] <= a_hi]
     if not keep:
         return np.zeros((0, 3))
     c = cent[keep].copy()
+    r_full = np.clip(np.sqrt(stats[keep, cv2.CC_STAT_AREA] / np.pi) * sx, sizes.r_lo, sizes.r_hi)
     # a region touching the border is the visible part of a cut disk: for a
     # half disk the centroid lies 4r/3π inside the chord; start from the chord
     h, w = fg.shape
-    r_h = radius / sx
     for n_k, k in enumerate(keep):
         x0, y0 = stats[k, cv2.CC_STAT_LEFT], stats[k, cv2.CC_STAT_TOP]
         x1 = x0 + stats[k, cv2.CC_STAT_WIDTH]
         y1 = y0 + stats[k, cv2.CC_STAT_HEIGHT]
-        shift = 4.0 * r_h / (3.0 * np.pi)
+        shift = 4.0 * (r_full[n_k] / sx) / (3.0 * np.pi)
         if x0 == 0:
             c[n_k, 0] -= shift
         elif x1 == w:
@@ -774,6 +713,4 @@ def _uncovered_blobs(shape, small, sign, accepted, radius):
             c[n_k, 1] -= shift
         elif y1 == h:
             c[n_k, 1] += shift
-    return np.column_stack(
-        [(c[:, 0] + 0.5) * sx - 0.5, (c[:, 1] + 0.5) * sy - 0.5, np.full(len(keep), radius)]
-    )
+    return np.column_stack([(c[:, 0] + 0.5) * sx - 0.5, (c[:, 1] + 0.5) * sy - 0.5, r_full])

@@ -138,9 +138,11 @@ def test_dark_disks_found_without_being_told(tmp_path):
     det = locate_file(path, dpi=e["dpi"], diameter_mm=e["diameter_mm"])
     assert det.attrs["params"]["polarity"] == "dark"
     assert match(det, truth)["recall"] == 1.0
-    # forcing the wrong polarity finds (almost) nothing
-    wrong = locate_file(path, dpi=e["dpi"], diameter_mm=e["diameter_mm"], polarity="bright")
-    assert match(wrong, truth)["recall"] < 0.5
+    # forcing the wrong polarity is refused with a sentence naming it (it used
+    # to find almost nothing; with thresholds relative to the image's own
+    # candidates it would fit the disks' surroundings instead)
+    with pytest.raises(ValueError, match="polarity 'bright' contradicts the image"):
+        locate_file(path, dpi=e["dpi"], diameter_mm=e["diameter_mm"], polarity="bright")
 
 
 def test_dust_and_scratches_are_not_detected():
