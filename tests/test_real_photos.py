@@ -47,7 +47,7 @@ def photo(request):
 
 
 def test_camera_photo_has_no_scale(photo):
-    name, _, det = photo
+    _, _, det = photo
     params = det.attrs["params"]
     assert params["dpi"] is None and params["size_unit"] == "px"
     assert det[["x_mm", "y_mm", "d_mm"]].isna().all().all()
