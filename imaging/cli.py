@@ -2,10 +2,14 @@
 
 Usage::
 
-    detect scans/*.png [--dpi 600] [--diameter-mm 4] [--out DIR] [--region x0,x1,y0,y1]
+    detect scans/*.png [--dpi 600] [--diameter-mm 4 | --diameter-px 94] [--out DIR]
+                       [--region x0,x1,y0,y1] [--polarity auto]
 
 ``--dpi`` defaults to the resolution in each file's header (scanners record
-it), else 600 dpi; ``--diameter-mm`` defaults to an estimate from each scan.
+it; a camera photo's tag is no scale), else 600 dpi, or no scale at all when
+the size is given with ``--diameter-px``; ``--diameter-mm`` defaults to an
+estimate from each scan. Both accept one size, a list of size classes
+(``4,6``) or a range (``3.5-6.5``).
 For every scan ``<stem>.<ext>`` it writes ``<stem>.disks.csv``,
 ``<stem>.json`` and ``<stem>.overlay.png`` into ``--out`` (atomically), and
 prints one summary line. A file that cannot be processed gets one error line;
@@ -30,6 +34,7 @@ from compare.regions import parse_region
 from imaging import config
 from imaging.detect import read_scan
 from imaging.measure import measure_scan, summary_line, write_outputs
+from imaging.sizes import parse_sizes
 from imaging.units import check_dpi
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
@@ -42,15 +47,20 @@ def _dpi(text: str) -> float:
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
-def _diameter(text: str) -> float:
-    lo, hi = config.DIAMETER_RANGE_MM
+def _diameter(text: str):
     try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a diameter in mm, got {text!r}.") from None
-    if not lo <= value <= hi:
-        raise argparse.ArgumentTypeError(f"diameter must lie in [{lo:g}, {hi:g}] mm, got {text!r}.")
-    return value
+        kind, vals = parse_sizes(text, "mm", "--diameter-mm")
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return vals[0] if kind == "single" else text
+
+
+def _diameter_px(text: str):
+    try:
+        kind, vals = parse_sizes(text, "px", "--diameter-px")
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return vals[0] if kind == "single" else text
 
 
 def _region(text: str):
@@ -75,11 +85,23 @@ def build_parser() -> argparse.ArgumentParser:
         help="scan resolution in dots per inch (default: the file's header, else "
         f"{config.DEFAULT_DPI:g})",
     )
-    p.add_argument(
+    size = p.add_mutually_exclusive_group()
+    size.add_argument(
         "--diameter-mm",
         type=_diameter,
         default=None,
-        help="disk diameter in mm (default: estimated from each scan)",
+        metavar="D|D1,D2|DMIN-DMAX",
+        help="disk diameter in mm (default: estimated from each scan): one size (4), size "
+        "classes of a bidisperse packing (4,6: each disk gets the size_class of the nearest) "
+        "or the range of a polydisperse one (3.5-6.5)",
+    )
+    size.add_argument(
+        "--diameter-px",
+        type=_diameter_px,
+        default=None,
+        metavar="D|D1,D2|DMIN-DMAX",
+        help="the same in px, for photos with no physical scale: without --dpi (a camera "
+        "photo's resolution tag is no scale) the mm columns stay empty and the region is in px",
     )
     p.add_argument(
         "--out", default=os.path.join("out", "detect"), help="output directory (default out/detect)"
@@ -144,6 +166,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 image,
                 dpi=args.dpi,
                 diameter_mm=args.diameter_mm,
+                diameter_px=args.diameter_px,
                 region_mm=args.region,
                 source=path,
                 polarity=args.polarity,

@@ -157,6 +157,30 @@ DUPLICATE_DIST_R = 0.5  # two refined circles closer than this x r are one disk 
 MIN_CONTRAST_FRACTION = 0.04
 
 # --------------------------------------------------------------------------
+# Wrong scale is never a silent success (imaging/scale_check.py)
+# --------------------------------------------------------------------------
+SCALE_CHECK_SIDE_PX = 1024  # the check runs on the image downscaled to this side (ours: speed)
+SCALE_DT_TOP_FRACTION = 0.6  # blob size: distance-transform peaks ≥ this x their 99th pct (ours)
+# Detected disks covering less than this fraction of the image's disk phase
+# (Otsu) leave most of it unexplained (ours; a correct detection covers 0.79-0.99,
+# measured on the fixtures and the real photos; a bidisperse photo read as one size 0.34)
+SCALE_MIN_COVERAGE = 0.6  # (lowest correct: coins 0.79 on their textured background)
+# The fitting scale is measured by a detection with a size range of this
+# window x the blobs' diameter (ours: covers the blob bias of ~0.9 and its spread)
+SCALE_REFIT_WINDOW_D = (0.8, 1.4)
+# Usual flatbed settings; a suggested dpi within SCANNER_DPI_SNAP (relative)
+# of one is given as that one (ours)
+SCANNER_DPIS = (  # dpi
+    75, 100, 150, 200, 240, 300, 400, 600, 800, 1200, 1600, 2400, 3200, 4800,
+)
+SCANNER_DPI_SNAP = 0.04  # relative (log) distance (ours)
+# ... and the scale is wrong when the disks found around the blobs' size lie
+# outside RADIUS_WINDOW_R x the expected diameters (imaging/scale_check.py)
+# ρ at the detected and at the nominal diameters disagreeing by more than this
+# is reported as a warning (issue 13: 0.005, half the paper's ±0.01)
+RHO_NOMINAL_WARNING = 0.005
+
+# --------------------------------------------------------------------------
 # Edge flag and measuring region (spec §5, §8)
 # --------------------------------------------------------------------------
 EDGE_MARGIN_PX = 2.0  # a disk whose rim comes closer than this to the border is `edge` (ours)

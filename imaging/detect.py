@@ -189,8 +189,12 @@ def detect_disks(
         or a range), ``edge`` (bool: the disk is cut by the image border or
         within ``EDGE_MARGIN_PX`` of it). ``df.attrs["params"]`` holds the
         resolved :class:`DetectorParams` as a dict, ``df.attrs["rejected"]``
-        the number of first-pass circles rejected by the clean-up and
-        ``df.attrs["doubtful"]`` the row indices of low-score disks.
+        the number of first-pass circles rejected by the clean-up,
+        ``df.attrs["doubtful"]`` the row indices of accepted disks scoring
+        below ``DOUBTFUL_SCORE`` and ``df.attrs["holes"]`` the circles
+        (x, y, r in px) of disk-sized regions of disk material that no
+        accepted disk covers (fill-in candidates that failed): both for a
+        person to check.
 
     Raises
     ------
@@ -227,7 +231,9 @@ def detect_disks(
 
     circles, hp, small = _hough_tiled(img, sizes.r_lo, sizes.r_hi, int(tile_px))
     sign = _polarity_sign(img, circles, polarity)
-    df, n_rejected, measured = _refine_and_clean(img, small, sign, circles, sizes, first_pass)
+    df, n_rejected, measured, holes = _refine_and_clean(
+        img, small, sign, circles, sizes, first_pass
+    )
     px_per_mm = px_per_mm_at(dpi) if dpi is not None else np.nan
     params = DetectorParams(
         dpi=dpi,
@@ -253,6 +259,7 @@ def detect_disks(
     df.attrs["params"] = params.__dict__.copy()
     df.attrs["rejected"] = int(n_rejected)
     df.attrs["doubtful"] = [int(i) for i in np.flatnonzero(df["score"] < config.DOUBTFUL_SCORE)]
+    df.attrs["holes"] = [tuple(float(v) for v in h) for h in holes]
     return df
 
 
@@ -612,8 +619,10 @@ def _run_chunks(fn, n):
 def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass):
     """Refine, score, reject, fill in missed disks, dedupe, flag edges.
 
-    Returns (DataFrame, n rejected, measured) where ``measured`` holds what
-    was measured on this image (``rms_scale_px``, ``blur_sigma_px``).
+    Returns (DataFrame, n rejected, measured, holes): ``measured`` holds what
+    was measured on this image (``rms_scale_px``, ``blur_sigma_px``),
+    ``holes`` (M, 3) the fill-in candidates that were not accepted and that
+    no accepted disk covers.
     """
     n0 = len(circles)
     floor = config.MIN_CONTRAST_FRACTION * _range(img)
@@ -625,6 +634,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass):
     # disks the first pass missed: bright regions no accepted circle covers,
     # judged against the same population reference
     extra = _uncovered_blobs(img.shape, small, sign, res[good, :3], sizes)
+    holes = np.zeros((0, 3))
     if len(extra):
         r_exp2 = expected_radius(extra[:, 2], sizes)
         res2, _ = _refine_two_pass(img, sign, extra, r_exp2)
@@ -634,6 +644,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass):
         good = np.concatenate([good, good2])
         first = np.concatenate([circles, extra])
         n0 += len(extra)
+        holes = extra[~good2]
     x, y, r = res[:, 0], res[:, 1], res[:, 2]
     idx = np.flatnonzero(good)
     # duplicates: keep the best score of every group closer than DUPLICATE_DIST_R r
@@ -663,7 +674,10 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass):
         df["x0_px"], df["y0_px"], df["r0_px"] = first[idx, 0], first[idx, 1], first[idx, 2]
     df = df.sort_values(["y_px", "x_px"], ignore_index=True)
     measured = {"rms_scale_px": ref.rms_scale_px, "blur_sigma_px": sigma}
-    return df, n0 - len(df), measured
+    if len(holes) and len(df):
+        dist, j = cKDTree(df[["x_px", "y_px"]].to_numpy()).query(holes[:, :2])
+        holes = holes[dist > df["r_px"].to_numpy()[j]]
+    return df, n0 - len(df), measured, holes
 
 
 def _uncovered_blobs(shape, small, sign, accepted, sizes):

@@ -19,8 +19,10 @@ from compare.fileio import atomic_path
 from compare.provenance import DISTRIBUTION, package_version
 from compare.regions import default_scan_region, scan_packing_fraction
 from imaging import config
-from imaging.detect import as_grey, detect_disks, file_dpi, read_scan
+from imaging.detect import detect_disks
 from imaging.overlay import draw_overlay
+from imaging.scale_check import check_scale as check_image_scale
+from imaging.scanfile import as_grey, camera_tag_dpi, file_dpi, read_scan
 
 __all__ = ["measure_scan", "summary_line", "write_outputs"]
 
@@ -28,13 +30,15 @@ __all__ = ["measure_scan", "summary_line", "write_outputs"]
 def measure_scan(
     image: np.ndarray | str | os.PathLike,
     dpi: float | None = None,
-    diameter_mm: float | None = None,
+    diameter_mm=None,
     region_mm: Sequence[float] | None = None,
     *,
+    diameter_px=None,
     source: str | os.PathLike | None = None,
+    check_scale: bool = True,
     **detect_kwargs,
 ) -> tuple[pd.DataFrame, dict]:
-    """Detect the disks of one scan and measure its packing fraction.
+    """Detect the disks of one scan or photo and measure its packing fraction.
 
     Parameters
     ----------
@@ -42,17 +46,25 @@ def measure_scan(
         The scan, or a file to read with :func:`imaging.detect.read_scan`.
     dpi : float, optional
         Scan resolution (dots per inch). Default: the header of the scan's
-        file (:func:`imaging.detect.file_dpi`), else
-        :data:`imaging.config.DEFAULT_DPI`; ``info["dpi_source"]`` says which.
-    diameter_mm : float, optional
-        Disk diameter (mm); estimated when omitted.
+        file (:func:`imaging.detect.file_dpi`; a camera photo's tag is no
+        scale), else :data:`imaging.config.DEFAULT_DPI`, except when the size
+        is given in px: then the image has no scale (``dpi`` null, mm columns
+        empty). ``info["dpi_source"]`` says which (given/file/default/none).
+    diameter_mm : float, sequence or str, optional
+        Disk diameter (mm): one size, size classes (``"4,6"``) or a range
+        (``"3.5-6.5"``); estimated when neither it nor ``diameter_px`` is given.
     region_mm : (x0, x1, y0, y1), optional
         Measuring region in mm (image coordinates, mm = px · 25.4 / dpi).
         Default: derived from the detected disks, ≥ 3 d from walls, border and
         free surface (:func:`compare.regions.default_scan_region`).
+    diameter_px : float, sequence or str, optional
+        The disk size in px (same forms as ``diameter_mm``).
     source : path, optional
         The file an ``image`` array was read from (for its dpi and the JSON);
         implied when ``image`` is a path.
+    check_scale : bool, optional
+        Refuse a detection that contradicts the image's own scale
+        (:func:`imaging.scale_check.check_scale`), default True.
     **detect_kwargs
         Passed to :func:`imaging.detect.detect_disks`.
 
@@ -62,32 +74,56 @@ def measure_scan(
         Detection table (spec §8 columns).
     info : dict
         The JSON sidecar's content: dpi, image size, detector parameters,
-        version, measuring region (mm and px) and ρ, counts, timing.
+        version, measuring region (mm and px) and ρ, counts, doubtful disks
+        and uncovered holes, warnings, timing.
 
     Raises
     ------
     ValueError
-        Bad input (see :func:`imaging.detect.detect_disks`), or a region
-        outside the image.
+        Bad input (see :func:`imaging.detect.detect_disks`), a region outside
+        the image or in mm without a scale, no disk found, or a scale the
+        image contradicts.
     """
     t0 = time.perf_counter()
     if isinstance(image, (str, os.PathLike)):
         source, image = image, read_scan(image)
     source = None if source is None else os.fspath(source)
     dpi_source = "given"
-    if dpi is None and source is not None and (dpi := file_dpi(source)) is not None:
-        dpi_source = "file"
+    ignored_tag = None
+    if dpi is None and source is not None:
+        if (dpi := file_dpi(source)) is not None:
+            dpi_source = "file"
+        else:
+            ignored_tag = camera_tag_dpi(source)
     if dpi is None:
-        dpi, dpi_source = config.DEFAULT_DPI, "default"
-    disks = detect_disks(image, dpi=dpi, diameter_mm=diameter_mm, **detect_kwargs)
+        if diameter_px is not None:
+            dpi_source = "none"
+        elif ignored_tag is not None:
+            raise ValueError(
+                f"{source} is a camera photo: its {ignored_tag:g} dpi tag is no physical scale; "
+                "give the disk size in px (--diameter-px) or the scale (--dpi)."
+            )
+        else:
+            dpi, dpi_source = config.DEFAULT_DPI, "default"
+    disks = detect_disks(
+        image, dpi=dpi, diameter_mm=diameter_mm, diameter_px=diameter_px, **detect_kwargs
+    )
     params = dict(disks.attrs["params"])
+    if check_scale:
+        check_image_scale(as_grey(image), disks, params)
     rows, cols = image.shape[:2]
-    px_per_mm = params["dpi"] / ccfg.MM_PER_INCH
-    d_px = params["diameter_mm"] * px_per_mm
+    scaled = params["dpi"] is not None
+    px_per_mm = params["dpi"] / ccfg.MM_PER_INCH if scaled else None
+    d_px = params["diameter_px"]
     if region_mm is None:
         region_px = default_scan_region(disks, (rows, cols), d_px)
         region_source = "default"
     else:
+        if not scaled:
+            raise ValueError(
+                "a region in mm needs a scale; give --dpi (the image has none: its size was "
+                "given in px)."
+            )
         x0, x1, y0, y1 = (float(v) for v in region_mm)
         w_mm, h_mm = (cols - 0.5) / px_per_mm, (rows - 0.5) / px_per_mm
         lo_mm = -0.5 / px_per_mm
@@ -100,17 +136,40 @@ def measure_scan(
         region_source = "user"
     rho = rho_nominal = None
     n_in = 0
+    warnings: list[str] = []
     if region_px is not None:
         rho = scan_packing_fraction(disks, region_px)
-        if params["diameter_source"] == "given":
-            # every disk at the nominal diameter: free of the detected radii's
+        nominal_r = _nominal_radii(disks, params)
+        if params["diameter_source"] == "given" and nominal_r is not None:
+            # every disk at its nominal diameter: free of the detected radii's
             # bias (a darker chamfer shrinks the visible face, see imaging.detect)
-            rho_nominal = scan_packing_fraction(disks.assign(r_px=0.5 * d_px), region_px)
+            rho_nominal = scan_packing_fraction(disks.assign(r_px=nominal_r), region_px)
+            if abs(rho - rho_nominal) > config.RHO_NOMINAL_WARNING:
+                warnings.append(
+                    f"ρ at the detected diameters ({rho:.4f}) and at the nominal ones "
+                    f"({rho_nominal:.4f}) differ by {abs(rho - rho_nominal):.4f} > "
+                    f"{config.RHO_NOMINAL_WARNING}: check the diameter and the overlay."
+                )
         x0, x1, y0, y1 = region_px
         n_in = int(
             (
                 (disks.x_px >= x0) & (disks.x_px <= x1) & (disks.y_px >= y0) & (disks.y_px <= y1)
             ).sum()
+        )
+    mm = (lambda v: v / px_per_mm) if scaled else (lambda v: None)
+    doubtful = [
+        {"row": int(i), "x_px": float(disks.x_px[i]), "y_px": float(disks.y_px[i]),
+         "r_px": float(disks.r_px[i]), "score": float(disks.score[i])}
+        for i in disks.attrs.get("doubtful", [])
+    ]
+    holes = [
+        {"x_px": float(x), "y_px": float(y), "r_px": float(r)}
+        for x, y, r in disks.attrs.get("holes", [])
+    ]
+    if doubtful or holes:
+        warnings.append(
+            f"{len(doubtful)} low-score disks and {len(holes)} uncovered disk-sized holes: "
+            "check them on the overlay (red)."
         )
     info = {
         "scan": source,
@@ -118,7 +177,8 @@ def measure_scan(
         "version": package_version(),
         "dpi": params["dpi"],
         "dpi_source": dpi_source,
-        "mm_per_px": 1.0 / px_per_mm,
+        "dpi_tag_ignored": ignored_tag,
+        "mm_per_px": None if not scaled else 1.0 / px_per_mm,
         "image": {
             "width_px": int(cols),
             "height_px": int(rows),
@@ -126,20 +186,27 @@ def measure_scan(
             "channels": 1 if np.asarray(image).ndim == 2 else int(np.asarray(image).shape[2]),
         },
         "diameter_mm": params["diameter_mm"],
+        "diameter_px": params["diameter_px"],
         "diameter_source": params["diameter_source"],
+        "sizes": {
+            "kind": params["size_kind"],
+            "unit": params["size_unit"],
+            "values": list(params["sizes"]),
+            "px": list(params["sizes_px"]),
+        },
         "detector": {**params, "config": _config_snapshot()},
         "region": None
         if region_px is None
         else {
-            "unit": "mm",
+            "unit": "mm" if scaled else "px",
             "source": region_source,
             "rule": "spec §5: ≥ 3 d from walls, image border and free surface"
             if region_source == "default"
             else "given by the user",
-            "x0_mm": region_px[0] / px_per_mm,
-            "x1_mm": region_px[1] / px_per_mm,
-            "y0_mm": region_px[2] / px_per_mm,
-            "y1_mm": region_px[3] / px_per_mm,
+            "x0_mm": mm(region_px[0]),
+            "x1_mm": mm(region_px[1]),
+            "y0_mm": mm(region_px[2]),
+            "y1_mm": mm(region_px[3]),
             "px": [float(v) for v in region_px],
         },
         "packing_fraction": rho,
@@ -149,12 +216,25 @@ def measure_scan(
             "edge": int(disks["edge"].sum()),
             "in_region": n_in,
             "rejected_candidates": int(disks.attrs.get("rejected", 0)),
+            "doubtful": len(doubtful),
+            "holes": len(holes),
         },
+        "doubtful": doubtful,
+        "holes": holes,
+        "warnings": warnings,
         "median_score": float(disks["score"].median()) if len(disks) else None,
         "elapsed_s": None,
     }
     info["elapsed_s"] = round(time.perf_counter() - t0, 3)
     return disks, info
+
+
+def _nominal_radii(disks: pd.DataFrame, params: dict) -> np.ndarray | None:
+    """Each disk's nominal radius (px): its size class's; None for a range (no nominal size)."""
+    if params["size_kind"] == "range":
+        return None
+    classes = 0.5 * np.asarray(params["sizes_px"], dtype=float)
+    return classes[disks["size_class"].to_numpy(int)]
 
 
 def write_outputs(
@@ -174,7 +254,9 @@ def write_outputs(
     paths = detection_paths(out_dir, stem)
     caption = _caption(disks, info)
     region = None if info["region"] is None else info["region"]["px"]
-    overlay = draw_overlay(as_grey(image), disks, region, caption)
+    doubtful = [(d["x_px"], d["y_px"], d["r_px"]) for d in info.get("doubtful", [])]
+    doubtful += [(h["x_px"], h["y_px"], h["r_px"]) for h in info.get("holes", [])]
+    overlay = draw_overlay(as_grey(image), disks, region, caption, doubtful=doubtful)
     with contextlib.ExitStack() as stack:
         tmp = {k: stack.enter_context(atomic_path(p)) for k, p in paths.items()}
         disks.to_csv(tmp["csv"], index=False, float_format="%.4f")
@@ -195,24 +277,49 @@ def summary_line(name: str, info: dict) -> str:
     else:
         r = info["region"]
         nominal = info.get("packing_fraction_nominal_diameter")
+        if r["x0_mm"] is None:
+            x0, x1, y0, y1 = r["px"]
+            where, unit = f"[{x0:.0f}, {x1:.0f}] x [{y0:.0f}, {y1:.0f}]", "px"
+        else:
+            where = f"[{r['x0_mm']:.1f}, {r['x1_mm']:.1f}] x [{r['y0_mm']:.1f}, {r['y1_mm']:.1f}]"
+            unit = "mm"
         rho_txt = (
             f"ρ = {rho:.4f}"
             + ("" if nominal is None else f" ({nominal:.4f} at the nominal d)")
-            + f" in [{r['x0_mm']:.1f}, {r['x1_mm']:.1f}] x "
-            f"[{r['y0_mm']:.1f}, {r['y1_mm']:.1f}] mm ({c['in_region']} disks)"
+            + f" in {where} {unit} ({c['in_region']} disks)"
         )
+    extra = ""
+    if c.get("doubtful") or c.get("holes"):
+        extra = f", {c['doubtful']} doubtful, {c['holes']} holes (see overlay)"
+    rho_warnings = [w for w in info.get("warnings", []) if w.startswith("ρ ")]
+    tail = "".join(f"; warning: {w}" for w in rho_warnings)
     return (
-        f"{name}: {c['disks']} disks ({c['edge']} at the border), d = {info['diameter_mm']:.3f} mm "
-        f"({info['diameter_source']}), {rho_txt}, {info['elapsed_s']:.1f} s"
+        f"{name}: {c['disks']} disks ({c['edge']} at the border){extra}, d = {_d_text(info)} "
+        f"({info['diameter_source']}), {rho_txt}, {info['elapsed_s']:.1f} s{tail}"
     )
+
+
+def _d_text(info: dict) -> str:
+    """The nominal diameter as a user gave it: '4.000 mm', '4/6 mm', '3.5-6.5 mm', '107 px'."""
+    sizes = info.get("sizes")
+    if not sizes:
+        return f"{info['diameter_mm']:.3f} mm"
+    vals = sizes["values"]
+    if sizes["kind"] == "single":
+        txt = f"{vals[0]:.3f}" if sizes["unit"] == "mm" else f"{vals[0]:.1f}"
+    else:
+        txt = ("-" if sizes["kind"] == "range" else "/").join(f"{v:g}" for v in vals)
+    return f"{txt} {sizes['unit']}"
 
 
 def _caption(disks: pd.DataFrame, info: dict) -> str:
     rho = info["packing_fraction"]
     rho_txt = "n/a" if rho is None else f"{rho:.4f}"
+    c = info["counts"]
     return (
-        f"{len(disks)} disks (green), {int(disks['edge'].sum())} at the border (orange)\n"
-        f"measuring region (cyan): rho = {rho_txt}; d = {info['diameter_mm']:.3f} mm"
+        f"{len(disks)} disks (green), {int(disks['edge'].sum())} at the border (orange), "
+        f"{c.get('doubtful', 0)} doubtful + {c.get('holes', 0)} holes to check (red)\n"
+        f"measuring region (cyan): rho = {rho_txt}; d = {_d_text(info)}"
     )
 
 

@@ -16,6 +16,8 @@ __all__ = ["draw_overlay"]
 _INTERIOR = (60, 220, 60)  # green: disks used
 _EDGE = (0, 140, 255)  # orange: disks cut by / too close to the border
 _REGION = (255, 255, 0)  # cyan: measuring region
+_DOUBTFUL = (40, 40, 255)  # red: low-score disks and uncovered holes, for a person to check
+_DASHES = 12  # dashes per doubtful circle
 _TEXT_BG = (0, 0, 0)
 _SHIFT = 4  # sub-pixel drawing: coordinates in 1/16 px
 
@@ -26,6 +28,7 @@ def draw_overlay(
     region_px: Sequence[float] | None = None,
     caption: str = "",
     max_side: int = config.OVERLAY_MAX_SIDE_PX,
+    doubtful: Sequence[tuple[float, float, float]] = (),
 ) -> np.ndarray:
     """Return a BGR uint8 image: the scan (grey) with circles, centres, region and caption.
 
@@ -41,11 +44,15 @@ def draw_overlay(
         Text (one or more lines) drawn in the top-left corner.
     max_side : int, optional
         The overlay is downscaled so that its longer side is at most this (px).
+    doubtful : sequence of (x, y, r), optional
+        Circles (px) a person should check: low-score disks and uncovered
+        disk-sized holes, drawn in red, dashed.
 
     Returns
     -------
     ndarray, shape (rows', columns', 3), uint8
-        Green circles: disks; orange: ``edge`` disks; cyan: measuring region.
+        Green circles: disks; orange: ``edge`` disks; red dashed: doubtful
+        disks and holes; cyan: measuring region.
     """
     grey = image
     if grey.dtype != np.uint8:
@@ -74,12 +81,24 @@ def draw_overlay(
         colour = _EDGE if edge else _INTERIOR
         cv2.circle(out, pt(x, y), round(r * f * (1 << _SHIFT)), colour, thick, cv2.LINE_AA, _SHIFT)
         cv2.circle(out, pt(x, y), max(1, thick) << _SHIFT, colour, -1, cv2.LINE_AA, _SHIFT)
+    for x, y, r in doubtful:
+        _dashed_circle(out, pt(x, y), (r + 2 * thick / f) * f, _DOUBTFUL, thick)
     if region_px is not None:
         x0, x1, y0, y1 = region_px
         cv2.rectangle(out, pt(x0, y0), pt(x1, y1), _REGION, thick + 1, cv2.LINE_AA, _SHIFT)
     if caption:
         _put_caption(out, caption.splitlines(), thick)
     return out
+
+
+def _dashed_circle(out, centre, radius, colour, thick) -> None:
+    """A dashed circle (``_DASHES`` arcs) at ``centre`` (1/16 px units) of ``radius`` (px)."""
+    c = (centre[0] >> _SHIFT, centre[1] >> _SHIFT)
+    step = 360.0 / (2 * _DASHES)
+    for k in range(_DASHES):
+        a0 = 2 * k * step
+        cv2.ellipse(out, c, (round(radius), round(radius)), 0.0, a0, a0 + step, colour,
+                    thick + 1, cv2.LINE_AA)
 
 
 def _put_caption(out: np.ndarray, lines: list[str], thick: int) -> None:

@@ -114,7 +114,8 @@ def parse_sizes(value, unit: str, where: str = "diameter") -> tuple[str, tuple[f
     else:
         parts = [value]
     try:
-        vals = tuple(sorted(float(v) for v in parts))
+        given = [float(v) for v in parts]
+        vals = tuple(sorted(given))
     except (TypeError, ValueError):
         raise ValueError(
             f"{where} must be a diameter in {unit}, a list (4,6) or a range (3.5-6.5), "
@@ -122,7 +123,7 @@ def parse_sizes(value, unit: str, where: str = "diameter") -> tuple[str, tuple[f
         ) from None
     if not vals or not all(math.isfinite(v) and lo <= v <= hi for v in vals):
         raise ValueError(f"{where} must lie in [{lo:g}, {hi:g}] {unit}, got {value!r}.")
-    if kind == "range" and not vals[1] > vals[0]:
+    if kind == "range" and not given[1] > given[0]:
         raise ValueError(f"{where}: a range's upper end must exceed its lower, got {value!r}.")
     if kind == "classes" and len(set(vals)) != len(vals):
         raise ValueError(f"{where}: the size classes must differ, got {value!r}.")

@@ -1,0 +1,149 @@
+"""Sizes and scales a user gives (issue 13 items 6 and 8): px sizes, lists and ranges,
+camera photos, EXIF orientation, and a wrong scale that is never a silent success."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from compare.detection_table import read_detection
+from imaging import cli, config
+from imaging.measure import measure_scan, write_outputs
+from imaging.scanfile import camera_tag_dpi, file_dpi, read_scan
+from imaging.sizes import parse_sizes, resolve_sizes
+
+ROOT = Path(__file__).resolve().parents[1]
+SCANS = ROOT / "fixtures" / "scans"
+REAL = ROOT / "fixtures" / "real"
+
+
+@pytest.mark.parametrize(
+    "text, unit, kind, values",
+    [
+        ("4", "mm", "single", (4.0,)),
+        (4, "mm", "single", (4.0,)),
+        ("6,4", "mm", "classes", (4.0, 6.0)),
+        ([4, 6], "mm", "classes", (4.0, 6.0)),
+        ("3.5-6.5", "mm", "range", (3.5, 6.5)),
+        ("105 - 235", "px", "range", (105.0, 235.0)),
+    ],
+)
+def test_parse_sizes(text, unit, kind, values):
+    assert parse_sizes(text, unit) == (kind, values)
+
+
+@pytest.mark.parametrize("text", ["", "4,,6", "a-b", "6-4", "4,4", "-3", "0", "100"])
+def test_parse_sizes_rejects_with_one_sentence(text):
+    with pytest.raises(ValueError, match=r"^diameter"):
+        parse_sizes(text, "mm", "diameter")
+
+
+def test_resolve_sizes_needs_one_unit_and_a_scale_for_mm():
+    s = resolve_sizes("4,6", None, 600.0)
+    assert s.kind == "classes" and np.allclose(s.diameters_px, (4 * 600 / 25.4, 6 * 600 / 25.4))
+    assert list(s.class_of(np.array([0.5 * 94.0, 0.5 * 140.0, 0.5 * 118.0]))) == [0, 1, 1]
+    with pytest.raises(ValueError, match="needs a scale"):
+        resolve_sizes(4, None, None)
+    with pytest.raises(ValueError, match="either in mm or in px"):
+        resolve_sizes(4, 90, 600.0)
+    with pytest.raises(ValueError, match="px across"):
+        resolve_sizes(None, 8, None)
+
+
+def test_exif_orientation_is_applied_and_camera_tags_are_no_scale():
+    path = REAL / "beads" / "DSC00002.JPG"  # stored 1600 x 1200 with EXIF orientation 6
+    assert read_scan(path).shape == (1600, 1200)
+    assert file_dpi(path) is None and camera_tag_dpi(path) == 72.0
+    assert camera_tag_dpi(SCANS / "lowres_4mm_300dpi.png") is None  # a scanner's tag is a scale
+
+
+def test_camera_photo_needs_a_size_or_a_scale():
+    with pytest.raises(ValueError, match="camera photo: its 300 dpi tag is no physical scale"):
+        measure_scan(REAL / "pegs-step09" / "Step09-0001.jpg")
+
+
+def test_px_sizes_give_a_table_without_mm(tmp_path):
+    path = REAL / "pegs-step09" / "Step09-0001.jpg"
+    disks, info = measure_scan(path, diameter_px="100,150")
+    assert info["dpi"] is None and info["dpi_source"] == "none" and info["mm_per_px"] is None
+    assert info["dpi_tag_ignored"] == 300.0
+    assert info["sizes"] == {"kind": "classes", "unit": "px", "values": [100.0, 150.0],
+                             "px": [100.0, 150.0]}
+    assert disks[["x_mm", "y_mm", "d_mm"]].isna().all().all()
+    assert set(disks.size_class) == {0, 1}
+    if info["region"] is not None:
+        assert info["region"]["unit"] == "px" and info["region"]["x0_mm"] is None
+    paths = write_outputs(tmp_path, "pegs", read_scan(path), disks, info)
+    table = pd.read_csv(paths["csv"])
+    assert table[["x_mm", "d_mm"]].isna().all().all() and len(table) == len(disks)
+    with pytest.raises(ValueError, match="no physical scale"):
+        read_detection(paths["csv"])
+    with pytest.raises(ValueError, match="a region in mm needs a scale"):
+        measure_scan(path, diameter_px="100,150", region_mm=(1, 2, 1, 2))
+
+
+def test_tables_without_size_class_still_read(tmp_path):
+    disks, info = measure_scan(SCANS / "lowres_4mm_300dpi.png", dpi=300, diameter_mm=4)
+    paths = write_outputs(tmp_path, "a", read_scan(SCANS / "lowres_4mm_300dpi.png"), disks, info)
+    new = read_detection(paths["csv"])
+    old = pd.read_csv(paths["csv"]).drop(columns=["size_class"])
+    old.to_csv(paths["csv"], index=False)
+    again = read_detection(paths["csv"])
+    assert np.allclose(again.centers, new.centers) and again.rho == new.rho
+
+
+@pytest.mark.parametrize(
+    "stem, kwargs, hint",
+    [
+        # a 300-dpi scan read as 600 dpi (issue 13: used to end with exit 0 and 0 disks)
+        ("lowres_4mm_300dpi", dict(dpi=600, diameter_mm=4), "--dpi 300 would fit"),
+        # a 600-dpi scan of 4 mm disks read at 1200 dpi
+        ("demo_4mm_600dpi", dict(dpi=1200, diameter_mm=4), "--dpi 600 would fit"),
+        # the right dpi, a wrong diameter (used to find 18 disks and say nothing)
+        ("demo_4mm_600dpi", dict(dpi=600, diameter_mm=5), "--diameter-mm 4 at 600 dpi"),
+        ("demo_4mm_600dpi", dict(dpi=600, diameter_mm=2.5), "--diameter-mm 4 at 600 dpi"),
+    ],
+)
+def test_wrong_scale_names_the_scale_that_fits(stem, kwargs, hint):
+    with pytest.raises(ValueError, match="the scale is wrong") as err:
+        measure_scan(SCANS / f"{stem}.png", **kwargs)
+    assert hint in str(err.value)
+
+
+def test_wrong_scale_exits_1_with_the_sentence(tmp_path, capsys):
+    src = tmp_path / "a.png"
+    shutil.copy(SCANS / "lowres_4mm_300dpi.png", src)
+    rc = cli.main([str(src), "--dpi", "600", "--diameter-mm", "4", "--out", str(tmp_path / "o")])
+    assert rc == 1
+    assert "--dpi 300 would fit" in capsys.readouterr().err
+
+
+def test_one_size_on_a_bidisperse_photo_is_not_silent():
+    # the large class only: most of the disk phase is then unexplained or holes are listed
+    path = REAL / "pegs-step09" / "Step09-0001.jpg"
+    try:
+        disks, info = measure_scan(path, diameter_px=107)
+    except ValueError as e:
+        assert "unexplained" in str(e) or "scale is wrong" in str(e)
+    else:
+        assert info["holes"] or info["doubtful"], info["counts"]
+
+
+def test_doubtful_disks_and_holes_are_listed(tmp_path):
+    path = REAL / "beads" / "DSC00002.JPG"
+    disks, info = measure_scan(path, diameter_px="105-235")
+    assert info["counts"]["doubtful"] == len(info["doubtful"]) >= 1
+    for d in info["doubtful"]:
+        assert d["score"] < config.DOUBTFUL_SCORE
+        assert disks.score[d["row"]] == pytest.approx(d["score"])
+    for h in info["holes"]:  # a hole is where no accepted disk is
+        dist = np.hypot(disks.x_px - h["x_px"], disks.y_px - h["y_px"])
+        assert (dist > disks.r_px).all()
+    paths = write_outputs(tmp_path, "b", read_scan(path), disks, info)
+    meta = json.loads(paths["json"].read_text())
+    assert meta["doubtful"] == info["doubtful"] and "warnings" in meta
