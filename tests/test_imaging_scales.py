@@ -124,14 +124,14 @@ def test_wrong_scale_exits_1_with_the_sentence(tmp_path, capsys):
 
 
 def test_one_size_on_a_bidisperse_photo_is_not_silent():
-    # the large class only: most of the disk phase is then unexplained or holes are listed
-    path = REAL / "pegs-step09" / "Step09-0001.jpg"
-    try:
-        disks, info = measure_scan(path, diameter_px=107)
-    except ValueError as e:
-        assert "unexplained" in str(e) or "scale is wrong" in str(e)
-    else:
-        assert info["holes"] or info["doubtful"], info["counts"]
+    path = REAL / "pegs-step09" / "Step09-0001.jpg"  # 15 disks of ~107 px, 14 of ~152 px
+    # the small size only: two thirds of the disk phase stay unexplained
+    with pytest.raises(ValueError, match="the rest is unexplained"):
+        measure_scan(path, diameter_px=107)
+    # the large size only: found, but the small disks' places are listed as holes
+    disks, info = measure_scan(path, diameter_px=152)
+    assert len(disks) <= 15 and info["counts"]["holes"] >= 1
+    assert any("holes" in w for w in info["warnings"])
 
 
 def test_doubtful_disks_and_holes_are_listed(tmp_path):
