@@ -83,6 +83,12 @@ def _sidecar_region(meta: dict, where: str):
     for key in ("region_mm", "measuring_region_mm", "measuring_region", "region"):
         if key in meta and meta[key] is not None:
             val = meta[key]
+            if isinstance(val, dict) and val.get("shape") == "polygon":
+                raise ValueError(
+                    f"{where}: the measuring region is a polygon (detect's region for a "
+                    "container that is no rectangle); compare needs a rectangle: pass one in "
+                    "mm with --region x0,x1,y0,y1."
+                )
             if isinstance(val, dict) and "unit" in val and str(val["unit"]).lower() not in (
                     "mm",):
                 raise ValueError(

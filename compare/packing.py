@@ -1,4 +1,4 @@
-"""Exact packing fraction of disks in a rectangle (spec §5).
+"""Exact packing fraction of disks in a rectangle or a polygon (spec §5).
 
 ρ = Σ_i area(disk_i ∩ R) / area(R), with the exact circle–rectangle
 intersection. One implementation serves the simulation (``granular``) and the
@@ -9,6 +9,14 @@ The area of a disk of radius r centred at the origin inside the quadrant
 ∫ max(0, min(b, h(X)) + h(X)) dX with h(X) = √(r² − X²), whose primitive is
 closed-form: H(X) = (X h(X) + r² asin(X/r)) / 2. The rectangle area follows by
 inclusion–exclusion over its four corners.
+
+A simple polygon (any container: a hopper, a tilted box) is handled by
+:func:`disk_polygon_area`: the polygon is a signed sum of the triangles
+(centre, vᵢ, vᵢ₊₁) over its edges, and the area of a disk centred at the
+triangle's apex inside such a triangle is exact: the edge vᵢ→vᵢ₊₁ is cut at
+its intersections with the circle, a piece inside the circle contributes
+its triangle (p × q)/2 and a piece outside its circular sector r² θ/2, θ the
+signed angle between p and q.
 """
 
 from __future__ import annotations
@@ -17,7 +25,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["disk_rectangle_area", "packing_fraction"]
+__all__ = [
+    "disk_polygon_area",
+    "disk_rectangle_area",
+    "packing_fraction",
+    "polygon_area",
+    "polygon_packing_fraction",
+]
 
 
 def _half_chord_primitive(x: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -123,6 +137,101 @@ def packing_fraction(
         r = np.tile(r, 3)
     covered = disk_rectangle_area(c, r, (x0, x1, y0, y1)).sum()
     return float(covered / ((x1 - x0) * (y1 - y0)))
+
+
+def polygon_area(vertices: np.ndarray) -> float:
+    """Area of a simple polygon (shoelace formula), whatever its orientation.
+
+    Parameters
+    ----------
+    vertices : ndarray, shape (M, 2)
+        Vertices (x, y) in order, M ≥ 3, not repeating the first.
+
+    Returns
+    -------
+    float
+        The area, in the vertices' unit squared.
+    """
+    v = _validate_polygon(vertices)
+    x, y = v[:, 0], v[:, 1]
+    return float(abs(0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)))
+
+
+def _sector_triangle(px, py, qx, qy, r):
+    """Signed area of disk(0, r) ∩ triangle(0, p, q), elementwise over disks (exact)."""
+    dx, dy = qx - px, qy - py
+    a = dx * dx + dy * dy
+    b = px * dx + py * dy
+    c = px * px + py * py - r * r
+    disc = b * b - a * c
+    root = np.sqrt(np.maximum(disc, 0.0))
+    safe = np.where(a > 0, a, 1.0)
+    t1 = np.where(disc > 0, np.clip((-b - root) / safe, 0.0, 1.0), 0.0)
+    t2 = np.where(disc > 0, np.clip((-b + root) / safe, 0.0, 1.0), 0.0)
+    total = np.zeros_like(r)
+    for ta, tb in ((0.0, t1), (t1, t2), (t2, 1.0)):
+        ax, ay = px + ta * dx, py + ta * dy
+        bx, by = px + tb * dx, py + tb * dy
+        mx, my = 0.5 * (ax + bx), 0.5 * (ay + by)
+        cross = ax * by - ay * bx
+        inside = mx * mx + my * my < r * r
+        sector = 0.5 * r * r * np.arctan2(cross, ax * bx + ay * by)
+        total += np.where(inside, 0.5 * cross, sector)
+    return total
+
+
+def disk_polygon_area(
+    centers: np.ndarray, radii: np.ndarray | float, vertices: np.ndarray
+) -> np.ndarray:
+    """Exact area of each disk inside a simple polygon (module docstring).
+
+    Parameters
+    ----------
+    centers : ndarray, shape (N, 2)
+        Disk centres (x, y), in any length unit.
+    radii : float or ndarray, shape (N,)
+        Disk radii, same unit.
+    vertices : ndarray, shape (M, 2)
+        The polygon's vertices in order (either orientation), M ≥ 3, same unit.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        area(disk_i ∩ polygon), in the unit squared.
+    """
+    v = _validate_polygon(vertices)
+    c, r, _ = _validate(centers, radii, (0.0, 1.0, 0.0, 1.0))
+    total = np.zeros(len(c))
+    w = np.roll(v, -1, axis=0)
+    for (ax, ay), (bx, by) in zip(v, w, strict=True):
+        total += _sector_triangle(ax - c[:, 0], ay - c[:, 1], bx - c[:, 0], by - c[:, 1], r)
+    return np.clip(np.abs(total), 0.0, np.pi * r * r)
+
+
+def polygon_packing_fraction(
+    centers: np.ndarray, radii: np.ndarray | float, vertices: np.ndarray
+) -> float:
+    """ρ = Σ area(disk_i ∩ P) / area(P) for a simple polygon P (spec §5), dimensionless.
+
+    Raises
+    ------
+    ValueError
+        On non-finite or mis-shaped input, non-positive radii, or a polygon
+        with fewer than 3 vertices or no area.
+    """
+    return float(disk_polygon_area(centers, radii, vertices).sum() / polygon_area(vertices))
+
+
+def _validate_polygon(vertices) -> np.ndarray:
+    v = np.asarray(vertices, dtype=float)
+    if v.ndim != 2 or v.shape[1] != 2 or v.shape[0] < 3:
+        raise ValueError(f"a polygon needs shape (M >= 3, 2) vertices, got shape {v.shape}.")
+    if not np.all(np.isfinite(v)):
+        raise ValueError("the polygon's vertices must be finite.")
+    x, y = v[:, 0], v[:, 1]
+    if abs(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)) <= 1e-12 * max(np.ptp(v) ** 2, 1e-300):
+        raise ValueError("the polygon has no area (its vertices are collinear or repeated).")
+    return v
 
 
 def _validate(centers, radii, region):

@@ -11,9 +11,12 @@ alike:
   (the packing's fronts moved 3 d inwards) and :func:`scan_packing_fraction`.
 - **Either, from centres alone**: :func:`centre_box_region`, the bounding box
   of the centres shrunk by 3 d, the fallback when nothing else is known.
-- :func:`parse_region`: a user's or a sidecar's rectangle ``x0, x1, y0, y1``.
+- :func:`parse_region`: a user's or a sidecar's rectangle ``x0, x1, y0, y1``;
+  :func:`read_polygon_csv`: a polygon region (any container) from a CSV of
+  vertices in mm or px, and :func:`scan_polygon_packing_fraction`, ρ in it.
 
-Every density is the exact circle–rectangle area of :mod:`compare.packing`.
+Every density is the exact circle–rectangle or circle–polygon area of
+:mod:`compare.packing`.
 The margins and strip widths are named in :mod:`compare.config`.
 """
 
@@ -26,19 +29,52 @@ import numpy as np
 import pandas as pd
 
 from compare import config
-from compare.packing import packing_fraction
+from compare.packing import packing_fraction, polygon_packing_fraction
 
 __all__ = [
+    "PolygonRegion",
     "centre_box_region",
     "default_scan_region",
     "measuring_region",
     "packing_density",
     "parse_region",
+    "read_polygon_csv",
     "scan_packing_fraction",
+    "scan_polygon_packing_fraction",
     "surface_height",
 ]
 
 Region = tuple[float, float, float, float]
+
+
+class PolygonRegion:
+    """A polygonal measuring region: vertices (M, 2) in order and their unit ("mm" or "px").
+
+    Attributes
+    ----------
+    vertices : ndarray, shape (M, 2)
+        (x, y) in image coordinates (spec §1), M ≥ 3.
+    unit : str
+        ``"mm"`` or ``"px"``.
+    source : str
+        Where it came from (a file name, or a rule), for messages and the sidecar.
+    """
+
+    def __init__(self, vertices, unit: str, source: str = "polygon"):
+        if unit not in ("mm", "px"):
+            raise ValueError(f"{source}: a polygon's unit must be mm or px, got {unit!r}.")
+        v = np.asarray(vertices, dtype=float)
+        if v.ndim != 2 or v.shape[1] != 2 or v.shape[0] < 3 or not np.all(np.isfinite(v)):
+            raise ValueError(
+                f"{source}: a polygon region needs at least 3 finite (x, y) vertices, got "
+                f"shape {v.shape}."
+            )
+        self.vertices, self.unit, self.source = v, unit, source
+
+    def bbox(self) -> Region:
+        """Its bounding rectangle (x0, x1, y0, y1) in its unit."""
+        x, y = self.vertices[:, 0], self.vertices[:, 1]
+        return (float(x.min()), float(x.max()), float(y.min()), float(y.max()))
 
 
 # --------------------------------------------------------------------------
@@ -330,3 +366,66 @@ def parse_region(value, where: str = "region", unit: str = "mm") -> Region:
             f"({unit})."
         )
     return (x0, x1, y0, y1)
+
+
+def read_polygon_csv(path, where: str = "--region") -> PolygonRegion:
+    """A polygon region from a CSV file of vertices: columns ``x_mm, y_mm`` or ``x_px, y_px``.
+
+    Parameters
+    ----------
+    path : path-like
+        CSV with a header and one vertex per row, in order (either
+        orientation; the polygon closes itself).
+    where : str
+        Name for error messages.
+
+    Returns
+    -------
+    PolygonRegion
+
+    Raises
+    ------
+    ValueError
+        When the file is missing or unreadable, has neither column pair, or
+        describes no polygon (fewer than 3 finite vertices, no area).
+    """
+    try:
+        df = pd.read_csv(path)
+    except FileNotFoundError:
+        raise ValueError(f"{where}: no such polygon file {path}.") from None
+    except Exception as exc:  # pandas raises many types on garbage
+        raise ValueError(f"{where}: {path} is not a readable CSV of vertices ({exc}).") from None
+    for unit in ("mm", "px"):
+        cols = [f"x_{unit}", f"y_{unit}"]
+        if all(c in df.columns for c in cols):
+            try:
+                v = df[cols].to_numpy(float)
+            except (TypeError, ValueError):
+                raise ValueError(f"{where}: {path}: the vertices must be numbers.") from None
+            region = PolygonRegion(v, unit, f"{where} {path}")
+            polygon_packing_fraction(np.zeros((0, 2)), np.zeros(0), v)  # validates the area
+            return region
+    raise ValueError(
+        f"{where}: {path} needs vertex columns x_mm, y_mm or x_px, y_px; got {list(df.columns)}."
+    )
+
+
+def scan_polygon_packing_fraction(disks: pd.DataFrame, vertices_px: np.ndarray) -> float:
+    """Packing fraction ρ of the detected disks in a polygon (px vertices), exact (spec §5).
+
+    Parameters
+    ----------
+    disks : pandas.DataFrame
+        Detection table with ``x_px, y_px, r_px`` (px).
+    vertices_px : ndarray, shape (M, 2)
+        The polygon's vertices in px.
+
+    Returns
+    -------
+    float
+        ρ, dimensionless (0 when the table is empty).
+    """
+    if len(disks) == 0:
+        return 0.0
+    centres = disks[["x_px", "y_px"]].to_numpy(float)
+    return polygon_packing_fraction(centres, disks["r_px"].to_numpy(float), vertices_px)

@@ -30,7 +30,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from compare.regions import parse_region
+from compare.regions import parse_region, read_polygon_csv
 from imaging import config
 from imaging.detect import read_scan
 from imaging.measure import measure_scan, summary_line, write_outputs
@@ -65,6 +65,8 @@ def _diameter_px(text: str):
 
 def _region(text: str):
     try:
+        if text.lower().endswith(".csv") or os.path.isfile(text):
+            return read_polygon_csv(text, "--region")
         return parse_region(text, "--region")
     except ValueError as e:
         raise argparse.ArgumentTypeError(str(e)) from None
@@ -110,9 +112,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--region",
         type=_region,
         default=None,
-        metavar="x0,x1,y0,y1",
-        help="measuring region in mm (image coordinates); default: ≥ 3 d from walls, "
-        "border and free surface (spec §5)",
+        metavar="x0,x1,y0,y1|POLYGON.csv",
+        help="measuring region: a rectangle in mm (image coordinates), or a CSV of polygon "
+        "vertices with columns x_mm,y_mm or x_px,y_px (any container); default: ≥ 3 d from "
+        "walls, border and free surface (spec §5), a polygon of the region the disks fill "
+        "when the packing is no rectangle",
     )
     p.add_argument(
         "--polarity",

@@ -188,6 +188,16 @@ EDGE_MARGIN_PX = 2.0  # a disk whose rim comes closer than this to the border is
 # compare.config.REGION_MARGIN_D, REGION_STRIP_D, REGION_BORDER_SLACK_D (spec §5).
 
 # --------------------------------------------------------------------------
+# Default region from the packing's own extent (imaging/region_extent.py)
+# --------------------------------------------------------------------------
+EXTENT_GRID_PX_PER_D = 8.0  # grid cells per disk diameter (ours: 1/8 d resolution, fast on A4)
+EXTENT_CLOSE_D = 1.0  # closing disk, x d: fills the gaps between touching disks (ours)
+EXTENT_SIMPLIFY_D = 0.1  # polygon simplification tolerance, x d (ours; well below 3 d)
+# The rectangle is kept when at least this fraction of it lies inside the
+# packing (≥ 2 d from its outline): a box packing keeps its rectangle (ours)
+EXTENT_RECT_INSIDE_FRACTION = 0.99
+
+# --------------------------------------------------------------------------
 # Overlay
 # --------------------------------------------------------------------------
 OVERLAY_MAX_SIDE_PX = 3200  # larger scans are downscaled (A4: 43 px per 4 mm disk; ours)

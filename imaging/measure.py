@@ -17,10 +17,16 @@ from compare import config as ccfg
 from compare.detection_table import detection_paths
 from compare.fileio import atomic_path
 from compare.provenance import DISTRIBUTION, package_version
-from compare.regions import default_scan_region, scan_packing_fraction
+from compare.regions import (
+    PolygonRegion,
+    default_scan_region,
+    scan_packing_fraction,
+    scan_polygon_packing_fraction,
+)
 from imaging import config
 from imaging.detect import detect_disks
 from imaging.overlay import draw_overlay
+from imaging.region_extent import choose_default_region, points_in_polygon
 from imaging.scale_check import check_scale as check_image_scale
 from imaging.scanfile import as_grey, camera_tag_dpi, file_dpi, read_scan
 
@@ -53,10 +59,15 @@ def measure_scan(
     diameter_mm : float, sequence or str, optional
         Disk diameter (mm): one size, size classes (``"4,6"``) or a range
         (``"3.5-6.5"``); estimated when neither it nor ``diameter_px`` is given.
-    region_mm : (x0, x1, y0, y1), optional
-        Measuring region in mm (image coordinates, mm = px · 25.4 / dpi).
-        Default: derived from the detected disks, ≥ 3 d from walls, border and
-        free surface (:func:`compare.regions.default_scan_region`).
+    region_mm : (x0, x1, y0, y1) or compare.regions.PolygonRegion, optional
+        Measuring region: a rectangle in mm (image coordinates, mm = px ·
+        25.4 / dpi), or a polygon in mm or px (:func:`compare.regions.
+        read_polygon_csv`; ρ from the exact disk-polygon areas). Default:
+        derived from the detected disks, ≥ 3 d from walls, border and free
+        surface (:func:`compare.regions.default_scan_region`), or, when that
+        rectangle does not lie inside the packing (a hopper, a tilted box, a
+        black frame), the region the disks fill shrunk by 3 d, a polygon
+        (:mod:`imaging.region_extent`).
     diameter_px : float, sequence or str, optional
         The disk size in px (same forms as ``diameter_mm``).
     source : path, optional
@@ -115,9 +126,32 @@ def measure_scan(
     scaled = params["dpi"] is not None
     px_per_mm = params["dpi"] / ccfg.MM_PER_INCH if scaled else None
     d_px = params["diameter_px"]
+    polygon_px = None  # vertices (M, 2) when the region is a polygon
     if region_mm is None:
-        region_px = default_scan_region(disks, (rows, cols), d_px)
-        region_source = "default"
+        rect = default_scan_region(disks, (rows, cols), d_px)
+        kind, reg = choose_default_region(disks, (rows, cols), d_px, rect)
+        region_px = reg if kind == "rectangle" else None
+        if kind == "polygon":
+            polygon_px = reg
+        region_source = "default" if kind != "polygon" else "default (packing extent)"
+    elif isinstance(region_mm, PolygonRegion):
+        if region_mm.unit == "mm" and not scaled:
+            raise ValueError(
+                f"{region_mm.source}: a polygon in mm needs a scale; give --dpi, or its "
+                "vertices in px (columns x_px, y_px)."
+            )
+        polygon_px = region_mm.vertices * (px_per_mm if region_mm.unit == "mm" else 1.0)
+        lo, w, h = -0.5, cols - 0.5, rows - 0.5
+        if not (
+            polygon_px[:, 0].min() >= lo - 1e-9 and polygon_px[:, 0].max() <= w + 1e-9
+            and polygon_px[:, 1].min() >= lo - 1e-9 and polygon_px[:, 1].max() <= h + 1e-9
+        ):
+            raise ValueError(
+                f"{region_mm.source}: the polygon does not lie inside the image "
+                f"([{lo}, {w}] x [{lo}, {h}] px)."
+            )
+        region_px = None
+        region_source = "user"
     else:
         if not scaled:
             raise ValueError(
@@ -137,25 +171,37 @@ def measure_scan(
     rho = rho_nominal = None
     n_in = 0
     warnings: list[str] = []
-    if region_px is not None:
-        rho = scan_packing_fraction(disks, region_px)
+    if region_px is not None or polygon_px is not None:
+
+        def rho_of(table):
+            if polygon_px is not None:
+                return scan_polygon_packing_fraction(table, polygon_px)
+            return scan_packing_fraction(table, region_px)
+
+        rho = rho_of(disks)
         nominal_r = _nominal_radii(disks, params)
         if params["diameter_source"] == "given" and nominal_r is not None:
             # every disk at its nominal diameter: free of the detected radii's
             # bias (a darker chamfer shrinks the visible face, see imaging.detect)
-            rho_nominal = scan_packing_fraction(disks.assign(r_px=nominal_r), region_px)
+            rho_nominal = rho_of(disks.assign(r_px=nominal_r))
             if abs(rho - rho_nominal) > config.RHO_NOMINAL_WARNING:
                 warnings.append(
                     f"ρ at the detected diameters ({rho:.4f}) and at the nominal ones "
                     f"({rho_nominal:.4f}) differ by {abs(rho - rho_nominal):.4f} > "
                     f"{config.RHO_NOMINAL_WARNING}: check the diameter and the overlay."
                 )
-        x0, x1, y0, y1 = region_px
-        n_in = int(
-            (
-                (disks.x_px >= x0) & (disks.x_px <= x1) & (disks.y_px >= y0) & (disks.y_px <= y1)
-            ).sum()
-        )
+        xy = disks[["x_px", "y_px"]].to_numpy(float)
+        if polygon_px is not None:
+            n_in = int(points_in_polygon(xy, polygon_px).sum()) if len(xy) else 0
+            region_px = (
+                float(polygon_px[:, 0].min()), float(polygon_px[:, 0].max()),
+                float(polygon_px[:, 1].min()), float(polygon_px[:, 1].max()),
+            )
+        else:
+            x0, x1, y0, y1 = region_px
+            n_in = int(
+                ((xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)).sum()
+            )
     mm = (lambda v: v / px_per_mm) if scaled else (lambda v: None)
     doubtful = [
         {"row": int(i), "x_px": float(disks.x_px[i]), "y_px": float(disks.y_px[i]),
@@ -200,14 +246,25 @@ def measure_scan(
         else {
             "unit": "mm" if scaled else "px",
             "source": region_source,
-            "rule": "spec §5: ≥ 3 d from walls, image border and free surface"
-            if region_source == "default"
-            else "given by the user",
+            "rule": {
+                "default": "spec §5: ≥ 3 d from walls, image border and free surface",
+                "default (packing extent)": "spec §5: ≥ 3 d inside the region the disks fill "
+                "and the image border (imaging/region_extent.py)",
+            }.get(region_source, "given by the user"),
+            "shape": "rectangle" if polygon_px is None else "polygon",
             "x0_mm": mm(region_px[0]),
             "x1_mm": mm(region_px[1]),
             "y0_mm": mm(region_px[2]),
             "y1_mm": mm(region_px[3]),
             "px": [float(v) for v in region_px],
+            **(
+                {}
+                if polygon_px is None
+                else {
+                    "vertices_px": polygon_px.tolist(),
+                    "vertices_mm": None if not scaled else (polygon_px / px_per_mm).tolist(),
+                }
+            ),
         },
         "packing_fraction": rho,
         "packing_fraction_nominal_diameter": rho_nominal,
@@ -253,7 +310,9 @@ def write_outputs(
     """
     paths = detection_paths(out_dir, stem)
     caption = _caption(disks, info)
-    region = None if info["region"] is None else info["region"]["px"]
+    region = None
+    if info["region"] is not None:
+        region = info["region"].get("vertices_px") or info["region"]["px"]
     doubtful = [(d["x_px"], d["y_px"], d["r_px"]) for d in info.get("doubtful", [])]
     doubtful += [(h["x_px"], h["y_px"], h["r_px"]) for h in info.get("holes", [])]
     overlay = draw_overlay(as_grey(image), disks, region, caption, doubtful=doubtful)

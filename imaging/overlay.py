@@ -38,8 +38,8 @@ def draw_overlay(
         Grey scan (uint8, uint16 or float).
     disks : pandas.DataFrame
         Detection table (``x_px, y_px, r_px, edge``).
-    region_px : (x0, x1, y0, y1), optional
-        Measuring region in px, drawn as a rectangle.
+    region_px : (x0, x1, y0, y1) or array (M, 2), optional
+        Measuring region in px: a rectangle, or a polygon's vertices.
     caption : str, optional
         Text (one or more lines) drawn in the top-left corner.
     max_side : int, optional
@@ -83,7 +83,10 @@ def draw_overlay(
         cv2.circle(out, pt(x, y), max(1, thick) << _SHIFT, colour, -1, cv2.LINE_AA, _SHIFT)
     for x, y, r in doubtful:
         _dashed_circle(out, pt(x, y), (r + 2 * thick / f) * f, _DOUBTFUL, thick)
-    if region_px is not None:
+    if region_px is not None and np.ndim(region_px) == 2:  # a polygon's vertices
+        pts = np.array([pt(x, y) for x, y in region_px], dtype=np.int32).reshape(-1, 1, 2)
+        cv2.polylines(out, [pts], True, _REGION, thick + 1, cv2.LINE_AA, _SHIFT)
+    elif region_px is not None:
         x0, x1, y0, y1 = region_px
         cv2.rectangle(out, pt(x0, y0), pt(x1, y1), _REGION, thick + 1, cv2.LINE_AA, _SHIFT)
     if caption:
