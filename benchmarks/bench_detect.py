@@ -212,7 +212,7 @@ import cv2
 from imaging.detect import _hough_tiled
 img = cv2.imread(sys.argv[1], cv2.IMREAD_UNCHANGED)
 t = time.perf_counter()
-c, _, _ = _hough_tiled(img, 2.0 * 600 / 25.4, 2048)
+c, _, _ = _hough_tiled(img, 2.0 * 600 / 25.4, 2.0 * 600 / 25.4, 2048)
 print(json.dumps({"hough_s": time.perf_counter() - t, **_peak()}))
 """
 )

@@ -58,6 +58,9 @@ def paint_disks(
     tex_a,
     tex_k,
     tex_ph,
+    rim_kind=0,
+    tex_dir=None,
+    bright_gain=0.5,
 ):
     """Add each disk's coverage-weighted face reflectance to ``acc`` and its coverage to ``cov``.
 
@@ -69,6 +72,13 @@ def paint_disks(
     sideways, only scattered light comes back) and 1 on the face inside it;
     rim_d = 0 is a disk without a chamfer. The face/ring step is painted with
     exact pixel coverage like the outer edge.
+
+    ``rim_kind`` 1 (ramp): the ring darkens linearly from the face level at
+    r − rim_w to (1 − rim_d) at r (a rounded or bevelled edge); 2 (bright
+    bevel): the flat ring is brighter than the face, (1 + bright_gain · rim_d)
+    (a polished facet catching the lamp). ``tex_dir`` (radians, one per disk):
+    when given, the texture is straight brushing marks across the face along
+    that direction instead of concentric rings.
     """
     h, w = acc.shape
     for k in range(x.shape[0]):
@@ -96,7 +106,11 @@ def paint_disks(
                     continue
                 rr = min(rho, rk)
                 f = refl[k] * (1.0 + (tilt_x[k] * dx + tilt_y[k] * dy) / rk)
-                f *= 1.0 + tex_a[k] * np.sin(tex_k[k] * rr + tex_ph[k])
+                if tex_dir is None:
+                    f *= 1.0 + tex_a[k] * np.sin(tex_k[k] * rr + tex_ph[k])
+                else:
+                    u = dx * np.cos(tex_dir[k]) + dy * np.sin(tex_dir[k])
+                    f *= 1.0 + tex_a[k] * np.sin(tex_k[k] * u + tex_ph[k])
                 ex = dx - spec_x[k]
                 ey = dy - spec_y[k]
                 f *= 1.0 + spec_a[k] * np.exp(-(ex * ex + ey * ey) / (2.0 * spec_s[k] ** 2))
@@ -105,7 +119,13 @@ def paint_disks(
                     # splits exactly into face (a_in) and ring (a - a_in)
                     a_in = box_halfplane_area(inner - rho, c, sn) if inner > 0.0 else 0.0
                     facing = c * lamp_c + sn * lamp_s  # cos(θ − θ_lamp)
-                    ring = (1.0 - rim_d[k]) * (1.0 + lamp_a * rim_d[k] * facing)
+                    if rim_kind == 1:  # ramp: level at the pixel centre's radius
+                        t = min(1.0, max(0.0, (rho - inner) / max(rim_w[k], 1e-9)))
+                        ring = (1.0 - rim_d[k] * t) * (1.0 + lamp_a * rim_d[k] * t * facing)
+                    elif rim_kind == 2:  # bright bevel
+                        ring = (1.0 + bright_gain * rim_d[k]) * (1.0 + lamp_a * rim_d[k] * facing)
+                    else:
+                        ring = (1.0 - rim_d[k]) * (1.0 + lamp_a * rim_d[k] * facing)
                     f *= a_in + (a - a_in) * ring
                 else:
                     f *= a

@@ -229,6 +229,9 @@ SYNTH_RIM_DEPTH = (0.70, 0.85)  # reflectance lost on the ring: it keeps 15-30 %
 # The side of the facet facing the one-sided lamp catches more scattered
 # light: the ring level is modulated by ± this x depth (ours; ±21-26 %).
 SYNTH_LAMP_ASYMMETRY = 0.3
+# A polished bevel (rim_profile "bright") reflects the lamp better than the
+# face: the ring is 1 + this x depth of the face (ours; 1.35-1.43)
+SYNTH_BRIGHT_BEVEL_GAIN = 0.5
 SYNTH_LAMP_ANGLE_DEG = 90.0  # direction the lamp light comes from (90°: +y, the scan direction)
 SYNTH_VIGNETTING = 0.12  # illumination falls by this fraction at the ends of the lamp (x)
 SYNTH_SCAN_DRIFT = 0.05  # ± linear drift of the lamp along the scan (y)

@@ -29,8 +29,16 @@ What is modelled, in order (every parameter in :mod:`imaging.config`,
 3. Uneven illumination: vignetting along the lamp (x), drift along the scan (y).
 4. Optics blur: a Gaussian PSF (σ = 0.05 mm, ~1.2 px at 600 dpi).
 5. Sensor: black and white levels, shot and read noise, CCD column gain
-   fixed pattern, per-row lamp flicker, rounding to 8 bits with clipping
-   (specular patches saturate).
+   fixed pattern, per-row lamp flicker, rounding to 8 bits (or 16) with
+   clipping (specular patches saturate); optionally a JPEG save and reload.
+
+The family of looks (issue 13 item 4), each a :class:`ScanStyle` field: the
+rim profile (``rim_profile``: flat dark ring, ramp, bright bevel, none; and
+``rim_width_mm``), the face texture (``texture_kind``: machining rings,
+brushed, plain), the per-disk reflectivity spread (``face_sd``), specular
+highlights (``specular``), scratches on the glass that cross disks
+(``scratches``), dust, lamp falloff (``vignetting``, ``scan_drift``), blur
+(``blur_mm``), noise, ``jpeg_quality``, ``bit_depth`` and ``polarity``.
 
 The truth is the geometric circle of every disk that meets the image (the
 OUTER edge of the chamfer ring); the blur, chamfer and lamp asymmetry make
@@ -55,6 +63,7 @@ from imaging.units import px_per_mm as px_per_mm_at
 __all__ = ["ScanStyle", "render_scan"]
 
 _WALL_SIDES = ("left", "right", "top", "bottom")
+_RIM_KINDS = {"flat": 0, "ramp": 1, "bright": 2, "none": 0}
 
 
 @dataclass(frozen=True)
@@ -97,6 +106,16 @@ class ScanStyle:
     scratch_level: float = config.SYNTH_SCRATCH_LEVEL
     wall_reflectance: float = config.SYNTH_WALL_REFLECTANCE
     polarity: str = "bright"
+    #: rim profile: "flat" (dark chamfer ring), "ramp" (darkens gradually to
+    #: the rim), "bright" (a polished bevel brighter than the face), "none"
+    rim_profile: str = "flat"
+    #: face texture: "rings" (concentric machining marks), "brushed" (straight
+    #: marks across the face, a random direction per disk), "plain"
+    texture_kind: str = "rings"
+    #: JPEG quality 1-100 of a lossy save and reload (None: lossless)
+    jpeg_quality: int | None = None
+    #: 8 (uint8) or 16 (uint16, grey levels x 257)
+    bit_depth: int = 8
 
 
 def render_scan(
@@ -152,6 +171,20 @@ def render_scan(
         )
     if style.polarity not in ("bright", "dark"):
         raise ValueError(f"style.polarity must be 'bright' or 'dark', got {style.polarity!r}.")
+    if style.rim_profile not in _RIM_KINDS:
+        raise ValueError(f"style.rim_profile must be one of {tuple(_RIM_KINDS)}, got "
+                         f"{style.rim_profile!r}.")
+    if style.texture_kind not in ("rings", "brushed", "plain"):
+        raise ValueError(f"style.texture_kind must be 'rings', 'brushed' or 'plain', got "
+                         f"{style.texture_kind!r}.")
+    if style.bit_depth not in (8, 16):
+        raise ValueError(f"style.bit_depth must be 8 or 16, got {style.bit_depth!r}.")
+    if style.jpeg_quality is not None and not (
+        isinstance(style.jpeg_quality, int) and 1 <= style.jpeg_quality <= 100
+        and style.bit_depth == 8
+    ):
+        raise ValueError(f"style.jpeg_quality must be an integer 1-100 on 8-bit scans, got "
+                         f"{style.jpeg_quality!r}.")
     rows, cols = _validate_shape(shape)
     dpi = check_dpi(dpi)
     missing = {"x_mm", "y_mm", "d_mm"} - set(getattr(packing, "columns", ()))
@@ -197,13 +230,16 @@ def render_scan(
         r * rng.uniform(*style.specular_size_r, n),
         rng.uniform(*style.specular, n),
         np.minimum(rng.uniform(*style.rim_width_mm, n) * px_per_mm, 0.5 * r),
-        rng.uniform(*style.rim_depth, n),
+        rng.uniform(*style.rim_depth, n) * (style.rim_profile != "none"),
         float(style.lamp_asymmetry),
         float(np.cos(lamp)),
         float(np.sin(lamp)),
-        np.full(n, style.texture),
+        np.full(n, style.texture * (style.texture_kind != "plain")),
         np.full(n, 2 * np.pi / max(style.texture_period_mm * px_per_mm, 1e-6)),
         rng.uniform(0, 2 * np.pi, n),
+        _RIM_KINDS[style.rim_profile],
+        rng.uniform(0, np.pi, n) if style.texture_kind == "brushed" else None,
+        config.SYNTH_BRIGHT_BEVEL_GAIN,
     )
     bg = style.background * (
         1.0 + style.background_variation * _smooth_field(rng, rows, cols, 40.0 * px_per_mm)
@@ -277,7 +313,13 @@ def render_scan(
     noise_sd *= rng.standard_normal((rows, cols), dtype=f32)
     grey += noise_sd
     del noise_sd
-    image = np.clip(np.rint(grey), 0, 255).astype(np.uint8)
+    if style.bit_depth == 16:
+        image = np.clip(np.rint(grey * 257.0), 0, 65535).astype(np.uint16)
+    else:
+        image = np.clip(np.rint(grey), 0, 255).astype(np.uint8)
+    if style.jpeg_quality is not None:
+        _, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, style.jpeg_quality])
+        image = cv2.imdecode(buf, cv2.IMREAD_GRAYSCALE)
 
     mm_per_px = 1.0 / px_per_mm
     cut = (x - r < -0.5) | (x + r > cols - 0.5) | (y - r < -0.5) | (y + r > rows - 0.5)
