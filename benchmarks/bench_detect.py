@@ -6,6 +6,12 @@ Usage::
     .venv/bin/python benchmarks/bench_detect.py --no-a4    # skip the full A4
     .venv/bin/python benchmarks/bench_detect.py --size 1000
     .venv/bin/python benchmarks/bench_detect.py --only-a4
+    .venv/bin/python benchmarks/bench_detect.py --looks    # family of looks + the A4
+
+The family of looks (issue 13 item 4): one scan per level of each nuisance
+factor of :class:`imaging.synthetic.ScanStyle`, the others at the default
+realism; per level recall, false detections, centre RMSE, radius bias and ρ
+bias against the truth in the same region.
 
 Scans: packing fractions 0.78, 0.82, 0.86 x diameters 4, 5, 6 mm at 600 dpi,
 ``--size`` px square (default 1500), rendered by :func:`imaging.synthetic.render_scan`
@@ -46,6 +52,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -53,6 +60,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
+from compare.regions import default_scan_region, scan_packing_fraction
 from imaging.dense_packing import dense_packing
 from imaging.detect import _stretch_u8, detect_disks
 from imaging.synthetic import ScanStyle, render_scan
@@ -143,6 +151,103 @@ def bench_grid(size, seed):
                     }
                 )
     return pd.DataFrame(rows)
+
+
+def _looks():
+    """(factor, level, ScanStyle) of the family of looks (issue 13 item 4), one factor at a time.
+
+    Every other parameter keeps the default realism of :class:`ScanStyle`.
+    """
+    base = ScanStyle()
+    mm = 1.0 / PX_PER_MM
+    out = [("default", "-", base)]
+    for p in ("flat", "ramp", "bright", "none"):
+        out.append(("rim profile", p, replace(base, rim_profile=p)))
+    for prof in ("flat", "ramp", "bright"):
+        for w in (0.05, 0.1, 0.2, 0.3):
+            out.append((f"rim width {prof}", f"{w} mm",
+                        replace(base, rim_profile=prof, rim_width_mm=(w, w))))
+    for t in ("rings", "brushed", "plain"):
+        out.append(("texture", t, replace(base, texture_kind=t, texture=0.06)))
+    for sd in (0.0, 0.12, 0.23):  # ±40 % uniform has sd 0.23
+        out.append(("reflectivity sd", f"{sd}", replace(base, face_sd=sd)))
+    for a in ((0.0, 0.0), (0.1, 0.45), (0.5, 1.0)):
+        out.append(("specular", f"{a[0]}-{a[1]}", replace(base, specular=a)))
+    for n in (0, 2, 10):
+        out.append(("scratches", f"{n}", replace(base, scratches=n)))
+    for n in (0.0, 2.0, 10.0):
+        out.append(("dust /cm2", f"{n:g}", replace(base, dust_per_cm2=n)))
+    for v in (0.0, 0.15, 0.3):
+        out.append(("lamp falloff", f"±{v:.0%}", replace(base, vignetting=2 * v, scan_drift=v)))
+    for s in (0.5, 1.0, 1.5, 2.0, 3.0):
+        out.append(("blur sigma px", f"{s}", replace(base, blur_mm=s * mm)))
+    for n in (1.5, 4.0, 8.0, 12.0):
+        out.append(("noise grey", f"{n:g}", replace(base, read_noise=n)))
+    for q in (95, 60, 30):
+        out.append(("jpeg quality", f"{q}", replace(base, jpeg_quality=q)))
+    for bits in (8, 16):
+        out.append(("bit depth", f"{bits}", replace(base, bit_depth=bits)))
+    for pol in ("bright", "dark"):
+        out.append(("polarity", pol, replace(base, polarity=pol)))
+    return out
+
+
+def bench_looks(size, seed, d=4.0, phi=0.82):
+    """Per factor level: recall, false, centre RMSE, radius bias and ρ bias vs the truth.
+
+    ρ bias: ρ of the detected disks (at their radii, and at the nominal one)
+    minus ρ of the truth, both in the same region: the default rectangle of
+    the truth's disks (spec §5).
+    """
+    rows = []
+    r_exp = 0.5 * d * PX_PER_MM
+    for factor, level, style in _looks():
+        img, truth = scan(size, d, phi, seed, style)
+        t = time.perf_counter()
+        try:
+            det = detect_disks(img, DPI, d)
+        except ValueError as e:
+            rows.append({"factor": factor, "level": level, "error": str(e)[:60]})
+            continue
+        dt = time.perf_counter() - t
+        sc = score(det, truth, r_exp)
+        reg = default_scan_region(truth, img.shape, 2 * r_exp)
+        rho_true = scan_packing_fraction(truth, reg)
+        rows.append(
+            {
+                "factor": factor,
+                "level": level,
+                **sc,
+                "rho_bias": scan_packing_fraction(det, reg) - rho_true,
+                "rho_nom_bias": scan_packing_fraction(det.assign(r_px=r_exp), reg) - rho_true,
+                "time_s": dt,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def print_looks(looks):
+    fmt = {
+        "recall": "{:.4f}".format,
+        "false": "{:.4f}".format,
+        "rmse": "{:.3f}".format,
+        "rbias": "{:+.3f}".format,
+        "rho_bias": "{:+.4f}".format,
+        "rho_nom_bias": "{:+.4f}".format,
+        "time_s": "{:.2f}".format,
+    }
+    cols = ["factor", "level", "n", "recall", "false", "rmse", "rbias", "rho_bias",
+            "rho_nom_bias", "time_s"]
+    cols = [c for c in [*cols, "error"] if c in looks.columns]
+    print("\nThe family of looks, one factor at a time (4 mm, ρ = 0.82, 600 dpi; px):")
+    print("goals: recall ≥ 0.999, false ≤ 0.001, |ρ bias| ≤ 0.002, RMSE ≤ 0.05 px where "
+          "blur σ ≤ 1.5 px and noise ≤ 8\n")
+    print(looks[cols].to_string(index=False, formatters=fmt, na_rep="-"))
+    ok = looks.dropna(subset=["recall"])
+    bad = ok[(ok.recall < 0.999) | (ok["false"] > 0.001) | (ok.rho_bias.abs() > 0.002)]
+    print(f"\nlevels missing a recall/false/ρ goal: {len(bad)} of {len(looks)}"
+          + ("" if bad.empty else ": " + ", ".join(f"{f} {lv}" for f, lv in
+                                                   zip(bad.factor, bad.level, strict=True))))
 
 
 def bench_alt(size, seed):
@@ -248,11 +353,15 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=2024)
     ap.add_argument("--no-a4", action="store_true", help="skip the full A4 measurement")
     ap.add_argument("--only-a4", action="store_true", help="only the full A4 measurement")
+    ap.add_argument("--looks", action="store_true",
+                    help="only the family of looks (one factor at a time) and the A4")
     args = ap.parse_args(argv)
     pd.set_option("display.width", 200)
 
     t0 = time.perf_counter()
     if not args.only_a4:
+        print_looks(bench_looks(args.size, args.seed))
+    if not args.only_a4 and not args.looks:
         grid = bench_grid(args.size, args.seed)
         fmt = {"recall": "{:.4f}".format, "false": "{:.4f}".format}
         for c in ("rmse0", "rmse", "rmse_dm", "offset", "rbias", "rsd"):
