@@ -397,24 +397,34 @@ def _rim_model_fit(u, p, m, ui, w, sg, coef, tab):
 
 @njit(cache=True)
 def _rim_fit(u, p, m, w_max, sg_lo, sg_hi, n_iter, tab):
-    """Best of two Levenberg–Marquardt starts (w = 0.25, 0.75 w_max; w = 0 is a local minimum).
+    """Best of three Levenberg–Marquardt starts; w = 0 is a local minimum.
 
-    Returns ui, w, σ (px), ring step, face step (levels) and the residual SS.
+    Starts: the ring outside the steepest edge (ui = 0, w = 0.25 and 0.75
+    w_max: a dark chamfer ring, whose face→ring drop is the steepest), and
+    the ring inside it (ui = −0.5 w_max, w = 0.5 w_max: a bright bevel, whose
+    bevel→background drop is the steepest). Returns ui, w, σ (px), ring
+    step, face step (levels) and the residual SS (1e300 when no start gave an
+    admissible fit).
     """
     best = (0.0, 0.0, 0.0, 0.0, 0.0, 1e300)
-    for f in (0.25, 0.75):
-        res = _rim_fit_from(u, p, m, f * w_max, w_max, sg_lo, sg_hi, n_iter, tab)
+    for ui0, f in ((0.0, 0.25), (0.0, 0.75), (-0.5 * w_max, 0.5)):
+        res = _rim_fit_from(u, p, m, ui0, f * w_max, w_max, sg_lo, sg_hi, n_iter, tab)
+        # a ring inside the steepest edge (ui < -2 px) must be brighter than the
+        # face (a bevel catching the lamp); a darker one is a blurred or uneven
+        # face edge, not a rim
+        if res[0] < -2.0 and res[4] >= 0.0:
+            continue
         if res[5] < best[5]:
             best = res
     return best
 
 
 @njit(cache=True)
-def _rim_fit_from(u, p, m, w0, w_max, sg_lo, sg_hi, n_iter, tab):
-    """Least-squares (ui, w, sg) of the two-step model by Levenberg–Marquardt from w = w0."""
+def _rim_fit_from(u, p, m, ui0, w0, w_max, sg_lo, sg_hi, n_iter, tab):
+    """Least-squares (ui, w, sg) of the two-step model by Levenberg–Marquardt from (ui0, w0)."""
     coef = np.zeros(3)
-    x = np.array([0.0, w0, min(max(1.0, sg_lo), sg_hi)])
-    lo = np.array([-2.0, 0.0, sg_lo])
+    x = np.array([ui0, w0, min(max(1.0, sg_lo), sg_hi)])
+    lo = np.array([-2.0 - w_max, 0.0, sg_lo])
     hi = np.array([2.0, w_max, sg_hi])
     ss = _rim_model_fit(u, p, m, x[0], x[1], x[2], coef, tab)
     lam = 1e-2
@@ -591,12 +601,15 @@ def measure_rims(
             continue
         for q in range(m):
             mean[q] /= n_u
-        ui, w, sg, c_ring, c_face, _ = _rim_fit(u, mean, m, w_max, sg_lo, sg_hi, n_iter, tab)
+        ui, w, sg, c_ring, c_face, ss = _rim_fit(u, mean, m, w_max, sg_lo, sg_hi, n_iter, tab)
+        if ss >= 1e299:
+            continue  # no admissible fit: the disk takes the scan's median offset
         out[k, 0] = ui
         out[k, 2] = sg
         out[k, 5] = c_ring / (c_ring + c_face) if c_ring + c_face > 0.0 else 0.0
         if (
-            abs(ui) > 1.9
+            ui > 1.9
+            or ui < -1.9 - w_max
             or w > 0.95 * w_max
             or (sg_hi > sg_lo and (sg <= 1.01 * sg_lo or sg >= 0.99 * sg_hi))
         ):
