@@ -40,8 +40,10 @@ Pipeline
    (Gauss-Newton) with MAD outlier rejection, three rounds.
 
 4. **Clean-up**: a per-disk quality score in [0, 1] (fraction of the rim
-   seen, fit residual, edge contrast); circles with a low score, a radius
-   outside 0.85-1.15 r or a centre that wandered off are removed (dust,
+   seen, fit residual, edge contrast, the last two relative to this image's
+   own candidates: :mod:`imaging.acceptance`); circles with a low score, a
+   radius outside 0.85-1.15 x the nearest size class (or the given range)
+   or a centre that wandered off are removed (dust,
    scratches, voids between disks); duplicates closer than 0.5 r are merged
    (best score kept); disks whose rim comes within
    :data:`imaging.config.EDGE_MARGIN_PX` of the image border are flagged
