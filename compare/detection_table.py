@@ -145,7 +145,10 @@ def read_detection(
     -------
     Packing
         ``kind="exp"``, ``unit="mm"``, non-edge disks only, ``rho`` from the
-        sidecar (or recomputed from all disks in the region).
+        sidecar (or recomputed from all disks in the region). A table without
+        a physical scale (empty mm columns: ``detect --diameter-px`` without
+        a dpi) is read in px: ``unit="px"``, its region the sidecar's px
+        rectangle, and a given ``region`` is in px too.
 
     Raises
     ------
@@ -174,12 +177,13 @@ def read_detection(
         num = num.astype(float)
     except (TypeError, ValueError):
         raise ValueError(f"{p}: the coordinate columns must be numbers.") from None
+    unit = config.EXP_UNIT
     if num[["x_mm", "y_mm", "d_mm"]].isna().all().all() and num[["x_px", "y_px", "r_px"]].notna(
     ).all().all():
-        raise ValueError(
-            f"{p}: the table has no physical scale (detected with --diameter-px and no --dpi: "
-            "its mm columns are empty); run detect again with --dpi to compare it in mm."
-        )
+        # no physical scale (detect --diameter-px without --dpi): the packing is
+        # read in px; ρ and ζ are dimensionless, and the region is the sidecar's px
+        unit = "px"
+        num = num.assign(x_mm=num["x_px"], y_mm=num["y_px"], d_mm=2.0 * num["r_px"])
     if not np.all(np.isfinite(num.to_numpy())):
         raise ValueError(f"{p}: the coordinate columns contain NaN or infinite values.")
     edge = df["edge"]
@@ -245,7 +249,15 @@ def read_detection(
         rho_source = "recomputed in the given region"
         rho = None
     else:
-        reg = _sidecar_region(meta, where)
+        if unit == "px" and isinstance(meta.get("region"), dict):
+            if meta["region"].get("shape") == "polygon":
+                raise ValueError(
+                    f"{where}: the measuring region is a polygon; compare needs a rectangle: "
+                    "pass one (in px for this table without a scale) with --region."
+                )
+            reg = parse_region(meta["region"].get("px"), where, "px")
+        else:
+            reg = _sidecar_region(meta, where)
         rho = _sidecar_rho(meta) if reg is not None else None
         rho_source = "sidecar" if rho is not None else "recomputed"
         if reg is None and "region" in meta:
@@ -281,5 +293,5 @@ def read_detection(
     if isinstance(meta.get("image"), dict):  # detect's {"width_px", "height_px", ...}
         info["image_size"] = {k: meta["image"].get(k) for k in ("width_px", "height_px")}
     return Packing(label=label or stem, kind="exp", source=str(p), frame=None,
-                   centers=centers[keep], diameter=d_med, unit=config.EXP_UNIT, rho=float(rho),
+                   centers=centers[keep], diameter=d_med, unit=unit, rho=float(rho),
                    region=reg, period=None, diameters=d_keep, meta=info)

@@ -81,10 +81,31 @@ def test_px_sizes_give_a_table_without_mm(tmp_path):
     paths = write_outputs(tmp_path, "pegs", read_scan(path), disks, info)
     table = pd.read_csv(paths["csv"])
     assert table[["x_mm", "d_mm"]].isna().all().all() and len(table) == len(disks)
-    with pytest.raises(ValueError, match="no physical scale"):
+    with pytest.raises(ValueError, match="spread"):  # ζ needs one size: refused, but in px
         read_detection(paths["csv"])
     with pytest.raises(ValueError, match="a region in mm needs a scale"):
         measure_scan(path, diameter_px="100,150", region_mm=(1, 2, 1, 2))
+
+
+def test_a_table_without_scale_is_compared_in_px(tmp_path):
+    # a monodisperse scan measured as if it were a photo: sizes in px, no dpi
+    scan = SCANS / "lowres_4mm_300dpi.png"
+    img = read_scan(scan)
+    d_px = 4 * 300 / 25.4
+    disks, info = measure_scan(img, diameter_px=d_px)
+    assert info["dpi"] is None and info["region"]["unit"] == "px"
+    paths = write_outputs(tmp_path, "px", img, disks, info)
+    pk = read_detection(paths["csv"])
+    assert pk.unit == "px" and pk.rho == pytest.approx(info["packing_fraction"])
+    assert pk.diameter == pytest.approx(d_px, rel=0.02)
+    assert pk.region == pytest.approx(tuple(info["region"]["px"]))
+    # the same scan with its scale: the same packing, in mm
+    disks_mm, info_mm = measure_scan(scan, dpi=300, diameter_mm=4)
+    mm_paths = write_outputs(tmp_path, "mm", img, disks_mm, info_mm)
+    pk_mm = read_detection(mm_paths["csv"])
+    assert pk_mm.unit == "mm" and len(pk_mm.centers) == len(pk.centers)
+    assert np.allclose(pk_mm.centers * 300 / 25.4, pk.centers, atol=1e-3)
+    assert pk.rho == pytest.approx(pk_mm.rho, abs=1e-3)
 
 
 def test_tables_without_size_class_still_read(tmp_path):
