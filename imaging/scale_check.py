@@ -44,10 +44,11 @@ def blob_radius_px(image: np.ndarray, polarity: str) -> tuple[float | None, np.n
         The disk phase, on the image downscaled to at most
         ``SCALE_CHECK_SIDE_PX`` per side (``radius`` is in full-resolution px).
     """
-    img = np.asarray(image, dtype=np.float32)
+    img = np.asarray(image)
     f = min(1.0, config.SCALE_CHECK_SIDE_PX / max(img.shape))
-    if f < 1.0:
+    if f < 1.0:  # downscale first (in the image's own dtype): a float copy of an A4 is 140 MB
         img = cv2.resize(img, None, fx=f, fy=f, interpolation=cv2.INTER_AREA)
+    img = img.astype(np.float32)
     lo, hi = np.percentile(img, (1.0, 99.0))
     if hi - lo <= 0:
         return None, np.zeros(img.shape, bool)
