@@ -25,6 +25,8 @@ __all__ = ["as_grey", "camera_tag_dpi", "file_dpi", "read_scan"]
 
 #: EXIF tags that name the camera (TIFF 6.0 / EXIF 2.3: Make, Model).
 _EXIF_CAMERA_TAGS = (271, 272)
+#: Formats whose EXIF sits in the header (cheap to read without decoding the pixels).
+_EXIF_IN_HEADER = ("JPEG", "MPO", "TIFF", "WEBP")
 
 
 def read_scan(path: str | os.PathLike) -> np.ndarray:
@@ -91,7 +93,12 @@ def _header_dpi(path) -> tuple[float | None, bool]:
     try:
         with Image.open(path) as im:
             dpi = im.info.get("dpi")
-            exif = im.getexif()
+            if im.format in _EXIF_IN_HEADER:
+                exif = im.getexif()
+            else:  # e.g. PNG: getexif() would decode the whole image to look past it
+                exif = Image.Exif()
+                if im.info.get("exif"):
+                    exif.load(im.info["exif"])
             camera = any(str(exif.get(t, "")).strip(" \x00") for t in _EXIF_CAMERA_TAGS)
     except (OSError, UnidentifiedImageError):
         return None, False

@@ -168,3 +168,17 @@ def test_doubtful_disks_and_holes_are_listed(tmp_path):
     paths = write_outputs(tmp_path, "b", read_scan(path), disks, info)
     meta = json.loads(paths["json"].read_text())
     assert meta["doubtful"] == info["doubtful"] and "warnings" in meta
+
+
+@pytest.mark.parametrize("ext", ["png", "tif", "jpg"])
+def test_camera_exif_in_any_format_is_no_scale(tmp_path, ext):
+    from PIL import Image
+
+    img = Image.fromarray(np.full((40, 40), 128, np.uint8))
+    exif = Image.Exif()
+    exif[271] = "ACME"  # EXIF Make: a camera
+    img.save(tmp_path / f"cam.{ext}", dpi=(300, 300), exif=exif)
+    img.save(tmp_path / f"scan.{ext}", dpi=(300, 300))
+    assert file_dpi(tmp_path / f"cam.{ext}") is None
+    assert camera_tag_dpi(tmp_path / f"cam.{ext}") == 300.0
+    assert file_dpi(tmp_path / f"scan.{ext}") == 300.0
