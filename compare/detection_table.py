@@ -4,8 +4,9 @@
 
 - ``<stem>.disks.csv``: one row per disk, columns :data:`DETECTION_COLUMNS`
   (``x_px, y_px, r_px`` in px, image coordinates of spec §1; ``x_mm, y_mm,
-  d_mm`` in mm; ``score`` in [0, 1]; ``edge`` true for a disk cut by or too
-  close to the image border);
+  d_mm`` in mm, empty for an image without a physical scale; ``score`` in
+  [0, 1]; ``size_class`` the index of the nearest given size class;
+  ``edge`` true for a disk cut by or too close to the image border);
 - ``<stem>.json``: the sidecar (dpi and its source, image size, detector
   parameters, version, measuring region in mm and ρ, counts);
 - ``<stem>.overlay.png``: the scan with the detected circles, for a person.
@@ -45,9 +46,11 @@ __all__ = [
 
 #: Columns of a detection table, in order (spec §8).
 DETECTION_COLUMNS: tuple[str, ...] = ("x_px", "y_px", "r_px", "x_mm", "y_mm", "d_mm", "score",
-                                      "edge")
-#: Columns a table must have to be read: all but the (informative) ``score``.
-REQUIRED_COLUMNS: tuple[str, ...] = tuple(c for c in DETECTION_COLUMNS if c != "score")
+                                      "size_class", "edge")
+#: Columns a table must have to be read: all but the informative ``score`` and
+#: ``size_class`` (added later: tables written before it still read).
+REQUIRED_COLUMNS: tuple[str, ...] = tuple(c for c in DETECTION_COLUMNS
+                                          if c not in ("score", "size_class"))
 #: File-name suffixes of the three outputs of one scan.
 TABLE_SUFFIX = ".disks.csv"
 SIDECAR_SUFFIX = ".json"
@@ -81,6 +84,12 @@ def _sidecar_region(meta: dict, where: str):
     for key in ("region_mm", "measuring_region_mm", "measuring_region", "region"):
         if key in meta and meta[key] is not None:
             val = meta[key]
+            if isinstance(val, dict) and val.get("shape") == "polygon":
+                raise ValueError(
+                    f"{where}: the measuring region is a polygon (detect's region for a "
+                    "container that is no rectangle); compare needs a rectangle: pass one in "
+                    "mm with --region x0,x1,y0,y1."
+                )
             if isinstance(val, dict) and "unit" in val and str(val["unit"]).lower() not in (
                     "mm",):
                 raise ValueError(
@@ -137,7 +146,10 @@ def read_detection(
     -------
     Packing
         ``kind="exp"``, ``unit="mm"``, non-edge disks only, ``rho`` from the
-        sidecar (or recomputed from all disks in the region).
+        sidecar (or recomputed from all disks in the region). A table without
+        a physical scale (empty mm columns: ``detect --diameter-px`` without
+        a dpi) is read in px: ``unit="px"``, its region the sidecar's px
+        rectangle, and a given ``region`` is in px too.
 
     Raises
     ------
@@ -166,6 +178,13 @@ def read_detection(
         num = num.astype(float)
     except (TypeError, ValueError):
         raise UnreadableFileError(f"{p}: the coordinate columns must be numbers.") from None
+    unit = config.EXP_UNIT
+    if num[["x_mm", "y_mm", "d_mm"]].isna().all().all() and num[["x_px", "y_px", "r_px"]].notna(
+    ).all().all():
+        # no physical scale (detect --diameter-px without --dpi): the packing is
+        # read in px; ρ and ζ are dimensionless, and the region is the sidecar's px
+        unit = "px"
+        num = num.assign(x_mm=num["x_px"], y_mm=num["y_px"], d_mm=2.0 * num["r_px"])
     if not np.all(np.isfinite(num.to_numpy())):
         raise UnreadableFileError(f"{p}: the coordinate columns contain NaN or infinite values.")
     edge = df["edge"]
@@ -231,7 +250,15 @@ def read_detection(
         rho_source = "recomputed in the given region"
         rho = None
     else:
-        reg = _sidecar_region(meta, where)
+        if unit == "px" and isinstance(meta.get("region"), dict):
+            if meta["region"].get("shape") == "polygon":
+                raise ValueError(
+                    f"{where}: the measuring region is a polygon; compare needs a rectangle: "
+                    "pass one (in px for this table without a scale) with --region."
+                )
+            reg = parse_region(meta["region"].get("px"), where, "px")
+        else:
+            reg = _sidecar_region(meta, where)
         rho = _sidecar_rho(meta) if reg is not None else None
         rho_source = "sidecar" if rho is not None else "recomputed"
         if reg is None and "region" in meta:
@@ -273,5 +300,5 @@ def read_detection(
     if isinstance(meta.get("image"), dict):  # detect's {"width_px", "height_px", ...}
         info["image_size"] = {k: meta["image"].get(k) for k in ("width_px", "height_px")}
     return Packing(label=label or stem, kind="exp", source=str(p), frame=None,
-                   centers=centers[keep], diameter=d_med, unit=config.EXP_UNIT, rho=float(rho),
+                   centers=centers[keep], diameter=d_med, unit=unit, rho=float(rho),
                    region=reg, period=None, diameters=d_keep, meta=info)

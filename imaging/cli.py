@@ -2,10 +2,14 @@
 
 Usage::
 
-    detect scans/*.png [--dpi 600] [--diameter-mm 4] [--out DIR] [--region x0,x1,y0,y1]
+    detect scans/*.png [--dpi 600] [--diameter-mm 4 | --diameter-px 94] [--out DIR]
+                       [--region x0,x1,y0,y1] [--polarity auto]
 
 ``--dpi`` defaults to the resolution in each file's header (scanners record
-it), else 600 dpi; ``--diameter-mm`` defaults to an estimate from each scan.
+it; a camera photo's tag is no scale), else 600 dpi, or no scale at all when
+the size is given with ``--diameter-px``; ``--diameter-mm`` defaults to an
+estimate from each scan. Both accept one size, a list of size classes
+(``4,6``) or a range (``3.5-6.5``).
 For every scan ``<stem>.<ext>`` it writes ``<stem>.disks.csv``,
 ``<stem>.json`` and ``<stem>.overlay.png`` into ``--out`` (atomically), and
 prints one summary line. A file that cannot be processed gets one error line;
@@ -37,10 +41,11 @@ from compare.command_line import (
     run_command,
     tally_line,
 )
-from compare.regions import parse_region
+from compare.regions import parse_region, read_polygon_csv
 from imaging import config
 from imaging.detect import read_scan
 from imaging.measure import measure_scan, summary_line, write_outputs
+from imaging.sizes import parse_sizes
 from imaging.units import check_dpi
 
 #: Default output directory of ``detect`` (ours).
@@ -54,19 +59,26 @@ def _dpi(text: str) -> float:
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
-def _diameter(text: str) -> float:
-    lo, hi = config.DIAMETER_RANGE_MM
+def _diameter(text: str):
     try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a diameter in mm, got {text!r}.") from None
-    if not lo <= value <= hi:
-        raise argparse.ArgumentTypeError(f"diameter must lie in [{lo:g}, {hi:g}] mm, got {text!r}.")
-    return value
+        kind, vals = parse_sizes(text, "mm", "--diameter-mm")
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return vals[0] if kind == "single" else text
+
+
+def _diameter_px(text: str):
+    try:
+        kind, vals = parse_sizes(text, "px", "--diameter-px")
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return vals[0] if kind == "single" else text
 
 
 def _region(text: str):
     try:
+        if text.lower().endswith(".csv") or os.path.isfile(text):
+            return read_polygon_csv(text, "--region")
         return parse_region(text, "--region")
     except ValueError as e:
         raise argparse.ArgumentTypeError(str(e)) from None
@@ -89,19 +101,33 @@ def build_parser() -> argparse.ArgumentParser:
         help="scan resolution in dots per inch (default: the file's header, else "
         f"{config.DEFAULT_DPI:g})",
     )
-    p.add_argument(
+    size = p.add_mutually_exclusive_group()
+    size.add_argument(
         "--diameter-mm",
         type=_diameter,
         default=None,
-        help="disk diameter in mm (default: estimated from each scan)",
+        metavar="D|D1,D2|DMIN-DMAX",
+        help="disk diameter in mm (default: estimated from each scan): one size (4), size "
+        "classes of a bidisperse packing (4,6: each disk gets the size_class of the nearest) "
+        "or the range of a polydisperse one (3.5-6.5)",
+    )
+    size.add_argument(
+        "--diameter-px",
+        type=_diameter_px,
+        default=None,
+        metavar="D|D1,D2|DMIN-DMAX",
+        help="the same in px, for photos with no physical scale: without --dpi (a camera "
+        "photo's resolution tag is no scale) the mm columns stay empty and the region is in px",
     )
     p.add_argument(
         "--region",
         type=_region,
         default=None,
-        metavar="x0,x1,y0,y1",
-        help="measuring region in mm (image coordinates); default: ≥ 3 d from walls, "
-        "border and free surface (spec §5)",
+        metavar="x0,x1,y0,y1|POLYGON.csv",
+        help="measuring region: a rectangle in mm (image coordinates), or a CSV of polygon "
+        "vertices with columns x_mm,y_mm or x_px,y_px (any container); default: ≥ 3 d from "
+        "walls, border and free surface (spec §5), a polygon of the region the disks fill "
+        "when the packing is no rectangle",
     )
     p.add_argument(
         "--polarity",
@@ -169,6 +195,7 @@ def _detect(cmd, args, argv, files, stems, out) -> int:
                 image,
                 dpi=args.dpi,
                 diameter_mm=args.diameter_mm,
+                diameter_px=args.diameter_px,
                 region_mm=args.region,
                 source=path,
                 polarity=args.polarity,

@@ -22,6 +22,9 @@ MAX_IMAGE_PIXELS = 2**30
 # --------------------------------------------------------------------------
 DIAMETER_TOLERANCE_MM = 0.05  # manufacturing tolerance of the cylinders (paper §4: ±0.05 mm)
 DIAMETER_RANGE_MM = (0.5, 50.0)  # a --diameter-mm outside this is certainly a unit error
+# --diameter-px: from the smallest disk the detector handles to a disk filling
+# a large photo (ours; MIN_DIAMETER_PX is checked separately with its reason)
+DIAMETER_RANGE_PX = (1.0, 5000.0)
 # Window searched when the diameter is not given: covers 4-6 mm with margin.
 ESTIMATE_DIAMETER_WINDOW_MM = (3.2, 7.2)  # (ours) 0.8 x 4 mm ... 1.2 x 6 mm
 ESTIMATE_CROP_PX = 1024  # central crop searched for the estimate (~40 disks of 6 mm at 600 dpi)
@@ -56,6 +59,12 @@ HOUGH_MIN_DIST_D = 0.60
 # Contrast stretch percentiles before Hough (ours): maps background and face
 # levels to ~0 and ~255 whatever the exposure, so Canny thresholds are fixed.
 STRETCH_PERCENTILES = (1.0, 99.0)
+# A polarity given by the user is refused when at least this fraction of at
+# least this many first-pass circles is brighter/darker the other way round:
+# with relative thresholds the wrong polarity would fit the disks'
+# surroundings (on the dark-disk fixture 19 of 25 at 1.08 r; ours).
+POLARITY_CONTRADICTION = 0.9  # fraction of circles (ours)
+POLARITY_MIN_SAMPLE = 10  # circles: fewer say too little (ours)
 
 # --------------------------------------------------------------------------
 # Tiling (bounded memory for a full A4 at 600 dpi, 4960 x 7016 px)
@@ -120,11 +129,25 @@ RIM_ITERATIONS = 12  # Levenberg–Marquardt iterations per start (ours; converg
 # Quality score and false-detection removal
 # --------------------------------------------------------------------------
 # score = (accepted-ray fraction / SCORE_RAYS_FULL, capped at 1)
-#         x exp(-(fit rms / SCORE_RMS_PX)^2) x min(1, contrast / median contrast)
+#         x exp(-(fit rms / τ)^2) x min(1, contrast / median contrast)
+# with τ and the median contrast measured on the image's own candidates
+# (imaging/acceptance.py): no absolute pixel constant decides whether a disk exists.
 SCORE_RAYS_FULL = 0.5  # half the rim free of neighbours counts as fully visible (ours)
-SCORE_RMS_PX = 0.5  # a good disk fits its edge points to ~0.1-0.2 px rms (measured)
+# τ = RMS_SCALE_FACTOR x the median fit rms of the image's plausible candidates:
+# the typical disk keeps exp(-1/9) = 0.9, one fitting 3x worse than its peers
+# exp(-1) = 0.37 (ours). Synthetic scans fit to ~0.15 px (τ ≈ 0.45 px, close to
+# the 0.5 px once fixed here), camera photos to ~0.6-1 px (measured).
+RMS_SCALE_FACTOR = 3.0
+# Bounds on that median, x the nominal radius: a perfectly sharp image still
+# has a pixel-level edge scatter (0.002 r = 0.09 px at r = 47 px), and an
+# image whose candidates fit worse than 5 % of r on average holds no circles
+# to learn from (ours; coins: 0.02-0.04 r, beads 0.014 r, measured).
+RMS_FLOOR_R = 0.002  # x r (ours, see above)
+RMS_MAX_R = 0.05  # x r (ours, see above)
 MIN_SCORE = 0.15  # below: rejected as a false detection (ours, measured on dust/scratches)
-RADIUS_WINDOW_R = (0.85, 1.15)  # refined radius must lie in this window x expected r (ours)
+DOUBTFUL_SCORE = 0.4  # accepted, but below this: listed for a person to check (ours)
+RADIUS_WINDOW_R = (0.85, 1.15)  # refined radius must lie in this window x the nearest size
+# class (one size, a list) or of the given range's ends (ours)
 MAX_SHIFT_R = 0.35  # refined centre may move at most this x r from the first pass (ours)
 # A bright region left uncovered by the accepted circles, of this range x πr²,
 # is refined as a disk the first pass missed (Hough dropped ~1 in 3 000, measured).
@@ -137,11 +160,45 @@ DUPLICATE_DIST_R = 0.5  # two refined circles closer than this x r are one disk 
 MIN_CONTRAST_FRACTION = 0.04
 
 # --------------------------------------------------------------------------
+# Wrong scale is never a silent success (imaging/scale_check.py)
+# --------------------------------------------------------------------------
+SCALE_CHECK_SIDE_PX = 1024  # the check runs on the image downscaled to this side (ours: speed)
+SCALE_DT_TOP_FRACTION = 0.6  # blob size: distance-transform peaks ≥ this x their 99th pct (ours)
+# Detected disks covering less than this fraction of the image's disk phase
+# (Otsu) leave most of it unexplained (ours; a correct detection covers 0.79-0.99,
+# measured on the fixtures and the real photos; a bidisperse photo read as one size 0.34)
+SCALE_MIN_COVERAGE = 0.6  # (lowest correct: coins 0.79 on their textured background)
+# The fitting scale is measured by a detection with a size range of this
+# window x the blobs' diameter (ours: covers the blob bias of ~0.9 and its spread)
+SCALE_REFIT_WINDOW_D = (0.8, 1.4)
+# Usual flatbed settings; a suggested dpi within SCANNER_DPI_SNAP (relative)
+# of one is given as that one (ours)
+SCANNER_DPIS = (  # dpi
+    75, 100, 150, 200, 240, 300, 400, 600, 800, 1200, 1600, 2400, 3200, 4800,
+)
+SCANNER_DPI_SNAP = 0.04  # relative (log) distance (ours)
+# ... and the scale is wrong when the disks found around the blobs' size lie
+# outside RADIUS_WINDOW_R x the expected diameters (imaging/scale_check.py)
+# ρ at the detected and at the nominal diameters disagreeing by more than this
+# is reported as a warning (issue 13: 0.005, half the paper's ±0.01)
+RHO_NOMINAL_WARNING = 0.005
+
+# --------------------------------------------------------------------------
 # Edge flag and measuring region (spec §5, §8)
 # --------------------------------------------------------------------------
 EDGE_MARGIN_PX = 2.0  # a disk whose rim comes closer than this to the border is `edge` (ours)
 # The measuring region's margins and strips are shared with the simulation:
 # compare.config.REGION_MARGIN_D, REGION_STRIP_D, REGION_BORDER_SLACK_D (spec §5).
+
+# --------------------------------------------------------------------------
+# Default region from the packing's own extent (imaging/region_extent.py)
+# --------------------------------------------------------------------------
+EXTENT_GRID_PX_PER_D = 8.0  # grid cells per disk diameter (ours: 1/8 d resolution, fast on A4)
+EXTENT_CLOSE_D = 1.0  # closing disk, x d: fills the gaps between touching disks (ours)
+EXTENT_SIMPLIFY_D = 0.1  # polygon simplification tolerance, x d (ours; well below 3 d)
+# The rectangle is kept when at least this fraction of it lies inside the
+# packing (≥ 2 d from its outline): a box packing keeps its rectangle (ours)
+EXTENT_RECT_INSIDE_FRACTION = 0.99
 
 # --------------------------------------------------------------------------
 # Overlay
@@ -175,6 +232,9 @@ SYNTH_RIM_DEPTH = (0.70, 0.85)  # reflectance lost on the ring: it keeps 15-30 %
 # The side of the facet facing the one-sided lamp catches more scattered
 # light: the ring level is modulated by ± this x depth (ours; ±21-26 %).
 SYNTH_LAMP_ASYMMETRY = 0.3
+# A polished bevel (rim_profile "bright") reflects the lamp better than the
+# face: the ring is 1 + this x depth of the face (ours; 1.35-1.43)
+SYNTH_BRIGHT_BEVEL_GAIN = 0.5
 SYNTH_LAMP_ANGLE_DEG = 90.0  # direction the lamp light comes from (90°: +y, the scan direction)
 SYNTH_VIGNETTING = 0.12  # illumination falls by this fraction at the ends of the lamp (x)
 SYNTH_SCAN_DRIFT = 0.05  # ± linear drift of the lamp along the scan (y)
