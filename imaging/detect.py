@@ -88,6 +88,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
+from compare.config import MM_PER_INCH
 from compare.detection_table import DETECTION_COLUMNS
 from imaging import config
 from imaging._pairs import drop_later_of_pairs
@@ -314,7 +315,19 @@ def estimate_diameter(image: np.ndarray, dpi: float = config.DEFAULT_DPI) -> flo
     i0, j0 = max(0, (rows - side) // 2), max(0, (cols - side) // 2)
     crop = np.ascontiguousarray(img[i0 : i0 + side, j0 : j0 + side])
     r_guess = _distance_transform_radius(crop)
-    if r_guess is None or not (0.4 * lo_mm * px_per_mm <= r_guess <= 0.6 * hi_mm * px_per_mm):
+    if r_guess is not None and not (0.4 * lo_mm * px_per_mm <= r_guess <= 0.6 * hi_mm * px_per_mm):
+        # disk-like blobs, but of a size no 3.2-7.2 mm disk has at this dpi: the
+        # dpi is the likelier error (a header without a resolution, a typo)
+        d_blob = 2.0 * r_guess
+        dpi_lo, dpi_hi = d_blob * MM_PER_INCH / hi_mm, d_blob * MM_PER_INCH / lo_mm
+        usual = [f"{v:g}" for v in config.SCANNER_DPIS if dpi_lo <= v <= dpi_hi]
+        there = f" (usual settings there: {', '.join(usual)})" if usual else ""
+        raise ValueError(
+            f"could not estimate the disk diameter at {dpi:g} dpi: the image's disk-like "
+            f"blobs are about {d_blob:.0f} px across, a {lo_mm}-{hi_mm} mm disk only at "
+            f"{dpi_lo:.0f}-{dpi_hi:.0f} dpi{there}; pass the scan's --dpi, or give the size "
+            "with --diameter-mm or --diameter-px.")
+    if r_guess is None:
         raise ValueError(fail)
     circles, _, _ = _hough_tiled(crop, r_guess, r_guess, config.TILE_CORE_PX)
     if len(circles) >= 3:

@@ -20,6 +20,7 @@ import pandas as pd
 
 from imaging import config
 from imaging.detect import detect_disks
+from imaging.units import usual_dpi
 
 __all__ = ["blob_radius_px", "check_scale"]
 
@@ -118,7 +119,7 @@ def check_scale(image: np.ndarray, disks: pd.DataFrame, params: dict) -> None:
         )
     d_nom = float(np.sqrt(d_lo * d_hi))
     if params["dpi"] is not None and params["size_unit"] == "mm":
-        dpi_fit = _snap_dpi(params["dpi"] * d_fit / d_nom)
+        dpi_fit = usual_dpi(params["dpi"] * d_fit / d_nom)
         sep = "-" if params["size_kind"] == "range" else ","
         d_mm = sep.join(f"{v * d_fit / d_nom:.3g}" for v in params["sizes"])
         hint = f"--dpi {dpi_fit:g} would fit, or --diameter-mm {d_mm} at {params['dpi']:g} dpi"
@@ -141,10 +142,3 @@ def _fitting_diameter_px(image: np.ndarray, r_blob: float, polarity: str) -> flo
     except ValueError:
         return 2.0 * r_blob
     return float(2.0 * det["r_px"].median()) if len(det) >= 3 else 2.0 * r_blob
-
-
-def _snap_dpi(dpi: float) -> float:
-    """The nearest usual scanner setting within ``SCANNER_DPI_SNAP``, else ``dpi`` rounded."""
-    usual = np.asarray(config.SCANNER_DPIS, dtype=float)
-    k = int(np.argmin(np.abs(np.log(usual / dpi))))
-    return float(usual[k]) if abs(np.log(usual[k] / dpi)) <= config.SCANNER_DPI_SNAP else round(dpi)

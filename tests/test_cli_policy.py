@@ -388,3 +388,17 @@ def test_a_damaged_checkpoint_exits_1_naming_it(tmp_path):
     code, _, err = _call("simulate", ["--taps", "1", "--n", N_SMALL, "--no-progress",
                                       "--out", out])
     assert code == 1 and f"{out / 'run000.checkpoint.npz'} is not a readable" in err
+
+
+def test_a_scan_of_another_dpi_without_a_header_gets_a_hint_naming_dpi(tmp_path):
+    """A 300-dpi scan saved without its resolution is read at the 600-dpi default."""
+    grey = read_scan(ROOT / "fixtures" / "scans" / "lowres_4mm_300dpi.png")
+    Image.fromarray(grey).save(tmp_path / "nohdr.png")  # no pHYs chunk
+    assert file_dpi(tmp_path / "nohdr.png") is None
+    code, _, err = _call("detect", [tmp_path / "nohdr.png", "--out", tmp_path / "o",
+                                    "--no-progress"])
+    assert code == 1
+    line = err.strip().splitlines()[-1]
+    assert "pass the scan's --dpi" in line and "300" in line.split("usual settings there")[1]
+    args = [tmp_path / "nohdr.png", "--dpi", "300", "--out", tmp_path / "o"]
+    assert _call("detect", args)[0] == 0  # the hint works
