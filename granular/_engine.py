@@ -82,6 +82,7 @@ from granular._layout import (
     EV_XP,
     EV_YM,
     EV_YP,
+    F_KICK,
     F_MAXOVL,
     F_TIME,
     F_VIRIAL,
@@ -96,12 +97,14 @@ from granular._layout import (
     FX,
     FY,
     I_FLOOR,
+    I_KICKN,
     I_LEAF0,
     I_N,
     I_NX,
     I_NY,
     I_PERY,
     I_RESTN,
+    I_STAB,
     I_ZENON,
     ICELL,
     ICI,
@@ -143,14 +146,18 @@ from granular._layout import (
     S_FORCED,
     S_FREEZE,
     S_GRAZE,
+    S_KICK,
     S_NMOVING,
     S_OVERLAP,
     S_PAIR,
     S_POPPED,
+    S_RELEASE,
     S_RESTOBS,
     S_STALE,
+    S_VETO,
     S_WALL,
 )
+from granular._stability import _holds, _lowest_contact
 from granular.collision import _pair_kernel, _wall_kernel
 from granular.config import ROOT_MAX_ITER
 
@@ -344,6 +351,63 @@ def _after_collision(i, now, fs, ist, fpar, ipar):
     return 0
 
 
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _kick(i, fs, ist, nbc, nbn, fpar, ipar, stats, fstats):
+    """(ours) If disk i is too slow for the detachment (kinetic energy below
+    ½ m V_det²), start it off its lowest immovable contact as the detachment
+    would: normal speed V_det and √3 V_det down the tangent (kinetic energy
+    2 m V_det² = 8e-6 m g L, below the rest thresholds; zero spin).  The energy
+    given is added to ``fstats[F_KICK]``.  Reason: from rest a disk touching an
+    obstacle makes zero-time contacts with zero impulse -- the hard-disk model
+    has no continuous contact force to start it rolling or sliding, and the
+    detachment needs that energy to make a hop.  Without a contact: unchanged."""
+    ux, uy = _lowest_contact(i, fs, ist, nbc, nbn, fpar, ipar)
+    if ux * ux + uy * uy == 0.0:
+        return
+    a = 0.5 * fpar[P_D]
+    vdet = fpar[P_VDET]
+    ke = (0.5 * (fs[i, FVX] * fs[i, FVX] + fs[i, FVY] * fs[i, FVY])
+          + 0.5 * fpar[P_Q] * a * a * fs[i, FW] * fs[i, FW])
+    if ke >= 0.5 * vdet * vdet:
+        return
+    tx = -uy
+    ty = ux
+    if ty > 0.0 or (ty == 0.0 and tx < 0.0):  # downhill; +x when level
+        tx = -tx
+        ty = -ty
+    vt = math.sqrt(3.0) * vdet
+    fs[i, FVX] = -vdet * ux + vt * tx  # -u: the normal away from the contact
+    fs[i, FVY] = -vdet * uy + vt * ty
+    fs[i, FW] = 0.0
+    fstats[F_KICK] += 2.0 * vdet * vdet - ke
+    stats[S_KICK] += 1
+
+
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _rest_verdict(i, now, fs, ist, nbc, nbn, cbuf, prob, fpar, ipar, stats, fstats):
+    """``_after_collision`` with the balance test (ours, :mod:`granular._stability`)
+    for a disk on probation (``prob[i] != 0``: released at the end of a settle
+    because it was at rest where it could not stand): the rest rule freezes it
+    only where its immovable contacts can hold it; otherwise it keeps moving
+    (counted as a veto), gets the start of ``_kick`` if it is too slow to hop,
+    and is tested again at its next collision.  After ``ipar[I_KICKN]`` kicks
+    the disk gets no more vetoes (it freezes by the energy rule, and the next
+    release round takes it up again).  The Zeno guard's forced rest (code 2) is
+    not vetoed."""
+    why = _after_collision(i, now, fs, ist, fpar, ipar)
+    if why == 1 and prob[i] != 0 and ipar[I_STAB] != 0 and prob[i] <= ipar[I_KICKN]:
+        if not _holds(i, fs, ist, nbc, nbn, cbuf, fpar, ipar):
+            stats[S_VETO] += 1
+            if ist[i, IFAST] >= ipar[I_ZENON]:
+                return 2  # the Zeno guard still applies to a vetoed disk
+            k0 = fstats[F_KICK]
+            _kick(i, fs, ist, nbc, nbn, fpar, ipar, stats, fstats)
+            if fstats[F_KICK] != k0:
+                prob[i] += 1
+            return 0
+    return why
+
+
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _freeze(i, why, fs, ist, et, tree, tk, ipar, stats):
     """Freeze disk i; ``why`` is ``_after_collision``'s code (2: forced by the
@@ -392,6 +456,43 @@ def _detach(i, nx_, ny_, fs, fpar, stats):
     stats[S_DETACH] += 1
 
 
+@njit(cache=True, _nrt=False, error_model="numpy")
+def release(flag, prob, fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats, fstats):
+    """(ours) Make the disks at rest with ``flag[i] != 0`` mobile again at the
+    current time (zero spin, the start velocity of ``_kick``) with fresh rest and
+    Zeno counters, put
+    them on probation (``prob[i] = 1``: the rest rule then freezes them only
+    where they are held, see ``_rest_verdict``), and predict their events and
+    those of the moving disks around them.  Returns the number released."""
+    N = ipar[I_N]
+    now = fstats[F_TIME]
+    leaf0 = ipar[I_LEAF0]
+    nrel = 0
+    for i in range(N):
+        if flag[i] != 0 and ist[i, IST] == FROZEN:
+            ist[i, IST] = MOVING
+            fs[i, FST] = MOVING
+            ist[i, ICNT] += 1  # invalidates events predicted against it as an obstacle
+            ist[i, ILOW] = 0
+            ist[i, IFAST] = 0
+            fs[i, FVX] = 0.0
+            fs[i, FVY] = 0.0
+            fs[i, FW] = 0.0
+            _kick(i, fs, ist, nbc, nbn, fpar, ipar, stats, fstats)  # from rest: see _kick
+            fs[i, FT] = now
+            fs[i, FTC] = -INF
+            stats[S_NMOVING] += 1
+            stats[S_RELEASE] += 1
+            prob[i] = 1  # probation, with a fresh budget of kicks
+            nrel += 1
+    for i in range(N):
+        if flag[i] != 0 and ist[i, IST] == MOVING:
+            _predict(i, now, fs, fs.reshape(fs.size), ist, et, ei, nbc, nbn, fpar, ipar, stats)
+            _tree_update(tree, tk, et, leaf0, i)
+            _repredict_neighbours(i, now, fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats)
+    return nrel
+
+
 # =============================================================== first events
 @njit(cache=True, _nrt=False, error_model="numpy")
 def init_events(fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats, fstats):
@@ -413,14 +514,16 @@ def init_events(fs, ist, et, ei, nbc, nbn, tree, tk, fpar, ipar, stats, fstats):
 
 # =============================================================== event loop
 @njit(cache=True, _nrt=False, error_model="numpy")
-def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_end,
-        max_events, mode):
+def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, cbuf, prob, fpar, ipar, stats, fstats,
+        t_end, max_events, mode):
     """Process events until ``t_end`` (MODE_ADVANCE) or until every disk is at
     rest (MODE_SETTLE), at most ``max_events`` popped events.  On return every
     moving disk's state is synchronised to the final time.  Returns a RC_* code;
     RC_GROW means a cell crossing needs wider neighbourhood arrays ``nbc``: the
     caller widens them and calls again (the crossing is then still pending, and
     the states are left unsynchronised so the run continues bit for bit).
+    ``cbuf`` is the scratch array of the balance test (``_stability._holds``),
+    ``prob`` flags the disks on probation (``release``).
 
     Each iteration executes one event and then re-predicts at most two disks
     (``pa``, ``pb``) at a single call site (``_predict`` is inlined), plus the
@@ -539,8 +642,10 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
                     ist[j, ICNT] += 1
                     stats[S_PAIR] += 1
                     pb = j
-                    ri = _after_collision(i, now, fs, ist, fpar, ipar)
-                    rj = _after_collision(j, now, fs, ist, fpar, ipar)
+                    ri = _rest_verdict(i, now, fs, ist, nbc, nbn, cbuf, prob, fpar, ipar, stats,
+                                       fstats)
+                    rj = _rest_verdict(j, now, fs, ist, nbc, nbn, cbuf, prob, fpar, ipar, stats,
+                                       fstats)
                     if ri != 0:
                         _freeze(i, ri, fs, ist, et, tree, tk, ipar, stats)
                         fa = i
@@ -598,7 +703,8 @@ def run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, fpar, ipar, stats, fstats, t_
                     stats[S_BED] += 1
                 else:
                     stats[S_RESTOBS] += 1
-                ri = _after_collision(i, now, fs, ist, fpar, ipar)
+                ri = _rest_verdict(i, now, fs, ist, nbc, nbn, cbuf, prob, fpar, ipar, stats,
+                                   fstats)
                 if ri != 0:
                     _freeze(i, ri, fs, ist, et, tree, tk, ipar, stats)
                     fa = i

@@ -37,20 +37,23 @@ EV_NONE, EV_PAIR, EV_STATIC, EV_FLOOR, EV_XP, EV_XM, EV_YP, EV_YM = 0, 1, 2, 3, 
  P_ETT, P_ETR, P_ZDT, P_OVTOL) = range(17)
 P_SHX = 17  # fpar[P_SHX + code & 15]: x shift of a neighbourhood entry (see set_shifts)
 P_SHY = 33  # fpar[P_SHY + code & 15]: its y shift
-NFPAR = 49
+P_SGAP, P_STOL = 49, 50  # balance test of the rest rule: contact gap / d, tolerance
+NFPAR = 51
 # ---- ipar ----
-I_N, I_M, I_NX, I_NY, I_PERY, I_FLOOR, I_LEAF0, I_RESTN, I_ZENON = range(9)
-NIPAR = 9
+I_N, I_M, I_NX, I_NY, I_PERY, I_FLOOR, I_LEAF0, I_RESTN, I_ZENON, I_STAB, I_KICKN = range(11)
+NIPAR = 11
 # ---- stats (int64) ----
 (S_EVENTS, S_PAIR, S_WALL, S_FLOOR, S_BED, S_RESTOBS, S_CELL, S_STALE, S_OVERLAP,
- S_CLAMP, S_GRAZE, S_DETACH, S_ELASTIC, S_FREEZE, S_FORCED, S_NMOVING, S_POPPED) = range(17)
-NSTATS = 17
+ S_CLAMP, S_GRAZE, S_DETACH, S_ELASTIC, S_FREEZE, S_FORCED, S_NMOVING, S_POPPED,
+ S_VETO, S_RELEASE, S_KICK) = range(20)
+NSTATS = 20
 STAT_NAMES = ("events", "pair_collisions", "wall_collisions", "floor_collisions",
               "bed_collisions", "rest_disk_collisions", "cell_crossings", "stale_events",
               "overlap_corrections", "time_clamps", "grazes_skipped", "detachments",
-              "elastic_cutoffs", "freezes", "forced_rests", "n_moving", "popped")
+              "elastic_cutoffs", "freezes", "forced_rests", "n_moving", "popped",
+              "rest_vetoes", "releases", "release_kicks")
 # ---- fstats ----
-F_TIME, F_VIRIAL, F_MAXOVL = 0, 1, 2
+F_TIME, F_VIRIAL, F_MAXOVL, F_KICK = 0, 1, 2, 3
 NFSTATS = 4
 
 INF = math.inf  # no event (et), no contact

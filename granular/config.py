@@ -90,6 +90,49 @@ ZENO_GUARD_DT = 1e-10
 # paper §2); granular.system documents the rule where it is applied.
 
 # --------------------------------------------------------------------------
+# Balance test of the rest rule (ours, spec §4.4; granular._stability)
+# --------------------------------------------------------------------------
+#: (ours) The rest rule may freeze a disk only where its immovable contacts
+#: (floor, bed disks, disks at rest) can hold it: at least two of them (or the
+#: flat floor), one below its centre, and contact forces inside the Coulomb
+#: cones |T| <= μ N that balance its weight in force and torque.  Physical
+#: reason: the rule's energy thresholds (spec §2) also hold for a disk that has
+#: only just started to roll or slide off a support or is at the top of a hop;
+#: frozen there, it is a packing that could not stand under gravity (issue 15:
+#: 1.4 % of the disks of A had one contact, 2-5 in 1000 no support).  A disk
+#: that fails the test keeps moving and is tested again at its next collision.
+#: ``System(..., balance=False)`` restores the paper's rule alone.
+REST_NEEDS_BALANCE = True
+#: (ours) Contact gap of the balance test, units of d: the same 1e-2 d as the
+#: validation's contact definition (validation.config.SETTLE_GAP_TOL).  A disk
+#: freezes touching its last collision partner; its other supports are at most
+#: one hop of the rest-rule energy away, and a hop with E_tr = 5e-5 m g L rises
+#: E_tr/(m g) = 5e-5 L = 2.8e-3 d (d = 0.01784 L); 1e-2 d is 3.6x that.
+STABLE_CONTACT_GAP = 1e-2
+#: (ours) Relative round-off tolerance of the balance test on the cone
+#: coefficients and the force residual (the contact normals are unit vectors,
+#: so the coefficients are O(1) for any well-posed contact set).
+STABLE_BALANCE_TOL = 1e-9
+#: (ours) At the end of a settle, disks at rest that fail the balance test (the
+#: Zeno guard's forced rests, which the test does not veto, and disks whose
+#: support was released) are released (mobile again, zero velocity) and the
+#: settle continues; at most this many such rounds per settle.  The summary
+#: reports the rounds and the disks still failing.
+STABLE_RELEASE_ROUNDS = 20
+#: (ours) A released disk too slow for the detachment (kinetic energy below
+#: ½ m V_det²) -- at its release, or later when it is vetoed -- is started off
+#: its lowest contact as the detachment would start it: normal speed V_det and
+#: √3 V_det down the tangent.  The hard-disk model has no continuous contact
+#: force to make a disk at rest roll or slide off a support, so without the
+#: start it makes zero-time contacts until the Zeno guard freezes it where it
+#: was (measured: a disk released on top of a bed disk moved 3e-3 d per release
+#: round).  Each start gives at most 2 m V_det² = 8e-6 m g L (a rise of
+#: 4.5e-4 d), counted in the settle summary; after this many starts a disk is
+#: no longer vetoed in that release round (at most 1.6e-3 m g L per disk and
+#: round, a rise of 0.09 d, less than rolling off a support releases).
+STABLE_KICKS_MAX = 200
+
+# --------------------------------------------------------------------------
 # Rough bed (spec §2, ours)
 # --------------------------------------------------------------------------
 #: Smallest / largest centre spacing of bed disks in units of d (spec §2).

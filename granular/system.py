@@ -70,7 +70,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from compare.arguments import as_real
-from granular import _cells, _distances, config
+from granular import _cells, _distances, _stability, config
 from granular import _engine as E
 from granular import _layout as lay
 from granular.material import Material
@@ -117,6 +117,16 @@ class RunSummary:
         Distribution over mobile disks of the collisions each took part in
         during the call: min, median, mean, p90, p99, max, and ``top1pct_share``
         (fraction of all disk-collisions made by the busiest 1 % of disks).
+    stability : dict
+        The balance test of the rest rule (ours, :mod:`granular._stability`):
+        ``rest_vetoes`` (freezes the test refused), ``release_rounds`` (rounds
+        of releasing disks at rest that fail it, at the end of a settle),
+        ``released`` (disks released in them) and ``unbalanced_at_rest`` (disks
+        at rest that still fail it when the call returns; 0 unless the rounds
+        ran out, or the test is off or the call was an ``advance``),
+        ``release_kicks`` (starts given to released disks too slow to hop) and
+        ``release_energy`` (kinetic energy given to the released disks, units
+        m g L: at most 2 m V_det² per kick, see :func:`granular._engine._kick`).
     """
 
     events: int
@@ -137,6 +147,7 @@ class RunSummary:
     corrections: dict = field(default_factory=dict)
     zeno: dict = field(default_factory=dict)
     events_per_disk: dict = field(default_factory=dict)
+    stability: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         """The summary as a plain (JSON-serialisable) dict."""
@@ -259,6 +270,12 @@ class System:
         tap of a run can reuse one bed).
     seed : int, default 0
         Seed of the rough bed (the dynamics itself is deterministic).
+    balance : bool, default ``config.REST_NEEDS_BALANCE`` (True)
+        **(ours)** The rest rule freezes a disk only where its immovable
+        contacts can hold it within their friction cones, and a settle ends
+        only when every disk at rest passes that test (see the module
+        docstring and :mod:`granular._stability`).  ``False``: the paper's
+        energy rule alone.
 
     Attributes
     ----------
@@ -286,7 +303,7 @@ class System:
 
     def __init__(self, positions, d, material, velocities=None, omegas=None,
                  period=config.PERIOD, height=None, gravity=config.GRAVITY, floor=True, bed=None,
-                 seed=0):
+                 seed=0, balance=config.REST_NEEDS_BALANCE):
         d = as_real("d", d, positive=True)
         if not isinstance(material, Material):
             raise ValueError(f"material={material!r} must be a granular.Material.")
@@ -299,6 +316,8 @@ class System:
         floor = bool(floor)
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ValueError(f"seed={seed!r} must be a non-negative integer.")
+        if not isinstance(balance, (bool, np.bool_)):
+            raise ValueError(f"balance={balance!r} must be True or False.")
         if height is not None:
             height = as_real("height", height, positive=True)
             if height < 2.0 * d:
@@ -422,6 +441,8 @@ class System:
         fpar[lay.P_ETR] = config.REST_ENERGY_ROT
         fpar[lay.P_ZDT] = config.ZENO_GUARD_DT
         fpar[lay.P_OVTOL] = config.OVERLAP_COUNT_TOL
+        fpar[lay.P_SGAP] = config.STABLE_CONTACT_GAP
+        fpar[lay.P_STOL] = config.STABLE_BALANCE_TOL
         _cells.set_shifts(fpar)
         ipar = np.zeros(lay.NIPAR, dtype=np.int64)
         ipar[lay.I_N] = n
@@ -433,10 +454,14 @@ class System:
         ipar[lay.I_LEAF0] = (p_tree - 1) // 3  # internal nodes; disk i is child B + i
         ipar[lay.I_RESTN] = config.REST_COLLISIONS
         ipar[lay.I_ZENON] = config.ZENO_GUARD_COLLISIONS
+        ipar[lay.I_STAB] = 1 if balance else 0
+        ipar[lay.I_KICKN] = config.STABLE_KICKS_MAX
         self._fpar = fpar
         self._ipar = ipar
         self._stats = np.zeros(lay.NSTATS, dtype=np.int64)
         self._fstats = np.zeros(lay.NFSTATS)
+        self._cbuf = np.zeros((_stability.MAX_CONTACTS, 2))
+        self._prob = np.zeros(n, dtype=np.int32)  # internal order, see _stability
 
         nbc = _cells.widen_nbh(nbc, int(_cells.assign_cells(fs, ist, nbn, fpar, ipar)))
         _cells.build_cells(fs, ist, nbc, nbn, epos, fpar, ipar)
@@ -468,6 +493,7 @@ class System:
         self.gravity = gravity
         self.floor = floor
         self.seed = int(seed)
+        self.balance = bool(balance)
         self.n_disks = n
         self._bed_x = bed_x
 
@@ -564,15 +590,33 @@ class System:
         coll0 = ist[: self.n_disks, lay.INCOLL].copy()
         t0 = self.time
         w0 = _time.perf_counter()
+        rounds = 0
+        released = 0
+        kick0 = float(self._fstats[lay.F_KICK])
+        unbalanced = 0
+        flag = np.zeros(self.n_disks, dtype=np.int8)
         while True:
             budget = int(max_events) - int(self._stats[lay.S_POPPED] - before[lay.S_POPPED])
-            code = E.run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, self._fpar, self._ipar,
-                         self._stats, self._fstats, float(t_end), budget, int(mode))
-            if code != E.RC_GROW:
+            code = E.run(fs, ist, et, ei, nbc, nbn, epos, tree, tk, self._cbuf, self._prob,
+                         self._fpar, self._ipar, self._stats, self._fstats, float(t_end), budget,
+                         int(mode))
+            if code == E.RC_GROW:
+                # a crossing into a crowded cell: widen the neighbourhood arrays, go on
+                nbc = _cells.widen_nbh(nbc, 2 * nbc.shape[1])
+                self._arrays = (fs, ist, et, ei, nbc, nbn, epos, tree, tk)
+                continue
+            if code != E.RC_AT_REST or not self.balance:
                 break
-            # a crossing into a crowded cell: widen the neighbourhood arrays, go on
-            nbc = _cells.widen_nbh(nbc, 2 * nbc.shape[1])
-            self._arrays = (fs, ist, et, ei, nbc, nbn, epos, tree, tk)
+            # (ours) the settle ended: release the disks at rest whose contacts
+            # cannot hold them (forced rests, disks whose support was released)
+            # and settle on, at most STABLE_RELEASE_ROUNDS times
+            unbalanced = int(_stability.unstable_at_rest(fs, ist, nbc, nbn, self._cbuf,
+                                                         self._fpar, self._ipar, flag))
+            if unbalanced == 0 or rounds >= config.STABLE_RELEASE_ROUNDS:
+                break
+            rounds += 1
+            released += int(E.release(flag, self._prob, fs, ist, et, ei, nbc, nbn, tree, tk,
+                                      self._fpar, self._ipar, self._stats, self._fstats))
         wall = _time.perf_counter() - w0
         delta = self._stats - before
         at_rest = self.at_rest
@@ -613,6 +657,14 @@ class System:
                 "forced_rests": int(delta[lay.S_FORCED]),
             },
             events_per_disk=epd,
+            stability={
+                "rest_vetoes": int(delta[lay.S_VETO]),
+                "release_rounds": rounds,
+                "released": released,
+                "unbalanced_at_rest": unbalanced,
+                "release_kicks": int(delta[lay.S_KICK]),
+                "release_energy": float(self._fstats[lay.F_KICK]) - kick0,
+            },
         )
 
     def advance(self, dt: float, max_events: int | None = None) -> RunSummary:

@@ -143,12 +143,22 @@ def test_drop_velocity_dependent_restitution(material):
 
 def test_disk_on_top_of_bed_disk_rests_at_once():
     """Touching, v = 0, pulled into the contact by gravity: zero-impulse
-    collisions at t = 0 until the rest rule freezes it (no hang, no motion)."""
-    s = System([[0.5, D]], D, MATERIAL_A, bed=[0.5])
+    collisions at t = 0 until the energy rule freezes it (no hang, no motion).
+    With the balance test (ours, the default) that frozen disk stands on one
+    contact, so the settle releases it: it rolls off and comes to rest on the
+    floor (y = d/2), where it stands."""
+    s = System([[0.5, D]], D, MATERIAL_A, bed=[0.5], balance=False)
     r = s.settle()
     assert r.all_at_rest and s.time == 0.0
     assert r.rest_disk_collisions == 0 and r.bed_collisions == config.REST_COLLISIONS
     np.testing.assert_array_equal(s.positions, [[0.5, D]])
+    s = System([[0.5, D]], D, MATERIAL_A, bed=[0.5])
+    r = s.settle()
+    assert r.all_at_rest and r.stability["released"] == 1
+    assert r.stability["unbalanced_at_rest"] == 0
+    assert abs(s.positions[0, 1] - A) <= 1e-2 * D
+    assert r.stability["release_energy"] <= (
+        2 * config.DETACH_SPEED ** 2 * config.STABLE_KICKS_MAX)
 
 
 def test_sliding_disk_reaches_rolling_speed():
@@ -264,7 +274,8 @@ def test_settle_small(material):
         r = s.settle(max_events=40_000)
         assert_no_overlap(s)
         e = s.kinetic_energy + s.potential_energy
-        assert e <= e_prev * (1 + 1e-12)
+        # collisions never add energy; the release starts (ours) add a counted bit
+        assert e <= e_prev * (1 + 1e-12) + r.stability["release_energy"]
         e_prev = e
         if r.reason != "max_events":
             break
@@ -272,7 +283,7 @@ def test_settle_small(material):
     assert s.at_rest.all() and s.kinetic_energy == 0.0
     assert s.potential_energy < pe0
     c = s.counters()
-    assert c["freezes"] == n and c["forced_rests"] <= n // 100
+    assert c["freezes"] == n + c["releases"] and c["forced_rests"] <= n // 100
     # every collision is counted once per disk that took part
     assert s.collisions_per_disk.sum() == 2 * s.n_collisions + s.n_wall_collisions
     # nobody was frozen in mid-air: something lies below every disk within a hop

@@ -10,6 +10,8 @@ systematic allowances (theory accuracy) do not depend on the size.
 
 from __future__ import annotations
 
+from granular.config import STABLE_CONTACT_GAP
+
 # --------------------------------------------------------------------------
 # Shared
 # --------------------------------------------------------------------------
@@ -173,11 +175,10 @@ SETTLE_DT = 0.05
 SETTLE_MAX_STEPS = 400
 #: Overlap tolerance (spec §4: "no overlap beyond 1e-9 d").
 SETTLE_OVERLAP_TOL = 1e-9
-#: Contact gap tolerance, units of d.  A disk freezes at a collision, touching
-#: that partner; its other supports are at most one hop away, and a hop with
-#: the rest-rule energy E_tr = 5e-5 m g L rises E_tr/(m g) = 5e-5 L = 2.8e-3 d
-#: (d = 0.01784 L).  1e-2 d is 3.6x that.
-SETTLE_GAP_TOL = 1e-2
+#: Contact gap tolerance, units of d: the contact definition of the engine's
+#: balance test (``granular.config.STABLE_CONTACT_GAP``, where its value is
+#: argued), so that "supported" here and there mean the same contacts.
+SETTLE_GAP_TOL = STABLE_CONTACT_GAP
 #: Relative tolerance on "total energy never increases" between samples (the
 #: parabola update is exact up to round-off ~1e-16 per event).
 SETTLE_ENERGY_RTOL = 1e-10
