@@ -36,7 +36,9 @@ the sources of all of them, so an edit in any of these modules recompiles it.
   zero-impulse contact that still counts for the rest rule and the detachment,
   so it cannot repeat forever.  All such corrections are counted.
 * **Rest rule** (spec §4) and the Zeno handling (ours) are documented in
-  :mod:`granular.system` and :mod:`granular.config`.
+  :mod:`granular.system` and :mod:`granular.config`; the balance test of the
+  disks released at the end of a settle (``release``, ``_rest_verdict``,
+  ``_kick``) in :mod:`granular._stability`.
 * **Where the time goes** (perf, cpu-clock samples on ``run``, elastic gas
   N = 4000 at 2.0e6 collisions/s): the candidate loop of the predictions 42 %
   (16 candidates per collision from 2.6 predictions, own entries included;

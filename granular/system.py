@@ -45,6 +45,14 @@ Choices that are **ours** (the paper is silent; constants in
   during such a sequence, so freezing it only discards its small remaining
   kinetic energy; measured ~3 disks per 1000-disk settle for material A, <1
   for B.  None of (1)-(3) ever increases the energy.
+* **Balance test and release** (spec §4.4, :mod:`granular._stability`).  When a
+  settle ends, every disk at rest must stand: at least two immovable contacts
+  within 1e-2 d (or the flat floor), one below its centre, and contact forces
+  in the friction cones balancing its weight in force and torque.  Disks that do
+  not are released (mobile, zero spin; if too slow to hop, started off their
+  lowest contact at the detachment's 2 V_det, energy counted) and the settle goes
+  on, at most ``STABLE_RELEASE_ROUNDS`` rounds; a released disk is frozen by the
+  rest rule only where it stands.  ``balance=False`` turns this off.
 * **Rough bed** (spec §2): ``bed='rough'`` draws n = floor(L / (1.15 d)) spacings
   uniform in [d, 1.3 d] from ``numpy.random.default_rng([seed, 0xBED])``,
   rescales them to sum to L exactly (re-drawing while a rescaled spacing is below

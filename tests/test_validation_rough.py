@@ -21,10 +21,18 @@ def test_rough_case_physics(tmp_path):
     vs_dsmc = [c for c in res.checks if "DSMC" in c.quantity and c.passed is not None]
     vs_ode = [c for c in res.checks if "ODE" in c.quantity]
     info = [c for c in res.checks if c.passed is None]
-    assert len(vs_dsmc) == 6 and len(vs_ode) == 6 and len(info) == 12
+    assert len(vs_dsmc) == 6 and len(vs_ode) == 6
     assert all(c.passed for c in vs_dsmc), [c.line() for c in vs_dsmc if not c.passed]
-    judged = [c for c in vs_ode if "ε=0.9" in c.case or c.case.endswith("β=0.5")]
-    assert len(judged) == 4 and all(c.passed for c in judged), [c.line() for c in judged]
+    # the ODE row is judged exactly where the DSMC (not the engine) is within
+    # ROUGH_ODE_VALID_RTOL of it, and then it passes
+    for th in vs_ode:
+        mc = next(c for c in vs_dsmc if c.case == th.case)
+        closure_ok = abs(mc.expected / th.expected - 1) <= C.ROUGH_ODE_VALID_RTOL
+        assert (th.passed is not None) == closure_ok, th.line()
+        assert th.passed is None or th.passed, th.line()
+    judged = [c for c in vs_ode if c.passed is not None]
+    assert len(info) == 12 + 6 - len(judged)
+    assert any("ε=0.9" in c.case for c in judged)
     # the judged target is the ODE at the same c, not R*: they differ where R* >> 1
     c = next(c for c in vs_ode if c.case == "rough ε=0.6 β=-0.5")
     assert c.expected < 0.97 * rough_ratio(0.6, -0.5)

@@ -1,5 +1,6 @@
 """Case 5 at test size (N = 300, materials A and B, initial settle and one 3 %
-tap): no overlaps, every disk at rest and supported, energy never increases."""
+tap): no overlaps, every disk at rest, supported and with >= 2 contacts,
+energy never increases."""
 
 import numpy as np
 
@@ -9,7 +10,7 @@ from validation import settled
 def test_settled_case_passes(tmp_path):
     res = settled.run(scale="small", figure_dir=tmp_path, progress=False)
     assert res.failures == [], [c.line() for c in res.failures]
-    assert sum(c.passed is True for c in res.checks) == 32
+    assert sum(c.passed is True for c in res.checks) == 36
     assert (tmp_path / "settled.png").exists()
 
 

@@ -122,6 +122,19 @@ HAFF_SLOPE_RTOL = 0.02
 #: correlations of dense inelastic fluids (Soto, Piasecki & Mareschal, PRE 64,
 #: 031306 (2001): cooling rate a few % off Enskog at φ ~ 0.3): 4 % in all.
 HAFF_TAU_RTOL = 0.04
+#: (ours) Densest φ at which the molecular-chaos (Enskog) rates are the judged
+#: expectation.  Above it the precollisional velocity correlations of the
+#: dense inelastic fluid slow the impacts (Soto & Mareschal, PRE 63, 041303
+#: (2001); Soto, Piasecki & Mareschal, PRE 64, 031306 (2001): cooling rate a
+#: few % off Enskog at φ ~ 0.3), which the allowances above do not cover, and
+#: no molecular-chaos theory or DSMC contains them.  There the judged rows are
+#: Haff's law in its exact form, with the run's own collision statistics:
+#: d lnT/dc = −(1−ε²)/2 · ⟨g_n²⟩/4T (a collision removes exactly
+#: (1−ε²)g_n²/4), with ⟨g_n²⟩/4T = (⟨|g_n|⟩/√(πT))² for a flux-weighted
+#: Gaussian impact-speed distribution of any width; and τ = 2/(|s| ω0) from
+#: dT/dc = s T and the hard-disk scaling ω ∝ √T (exact in the homogeneous
+#: state), both with the tolerances above; the Enskog rows stay as info.
+HAFF_CHAOS_PHI_MAX = 0.15
 #: The run "departs" from Haff's law when T/T_Haff(c) - 1 exceeds this.
 HAFF_DEPART = 0.05
 
@@ -161,6 +174,14 @@ ROUGH_DSMC_SEEDS = {"full": 4, "small": 2}
 #: finite-density velocity correlations (recollisions) that the Boltzmann/DSMC
 #: description leaves out, O(φ) = O(1 %) at φ = 0.01.
 ROUGH_DSMC_RTOL = 0.02
+#: (ours) Where the molecular-chaos DSMC itself differs from the Gaussian
+#: two-temperature ODE by more than ROUGH_RTOL at the same c, the Gaussian
+#: closure is not a valid expectation at that tolerance (LHMZ 1998 expected
+#: "a few %"): the ODE row is then reported as info and the engine is judged
+#: against the DSMC, which has the same collision rule and molecular chaos but
+#: no Gaussian closure.  The criterion uses the DSMC and the ODE only, not the
+#: engine.
+ROUGH_ODE_VALID_RTOL = ROUGH_RTOL
 
 # --------------------------------------------------------------------------
 # Case 5: settled packings

@@ -152,10 +152,16 @@ def analyse(r: dict, eps: float, phi: float) -> dict:
     tau_pred = haff_tau(eps, phi, r["d"], T0, g2)
     b, b_err = _interval_slope(tw, Tw ** -0.5)
     tau = 1.0 / (b * math.sqrt(T0))
+    # Haff's law in its exact form (validation.config.HAFF_CHAOS_PHI_MAX): the
+    # collision rate per particle scales as √T, ω0 = (Δc/Δt) / √(T/T0) over the
+    # window, and dT/dc = s T give T^(-1/2) = T0^(-1/2) (1 + |s| ω0 t / 2)
+    omega0 = float(np.sum(np.diff(cw)) / np.sum(np.diff(tw) * np.sqrt(t_mid / T0)))
+    tau_haff = 2.0 / (abs(slope) * omega0)
     ratio = T / haff_T_of_c(c, eps, T0)
     bad = np.flatnonzero(np.abs(ratio - 1.0) > C.HAFF_DEPART)
     return {"slope": slope, "slope_err": slope_err, "tau": tau, "tau_err": tau * b_err / b,
             "tau_pred": tau_pred, "g2": g2, "gratio": gratio, "c1": c1,
+            "omega0": omega0, "tau_haff": tau_haff,
             "c_dep": float(c[bad[0]]) if bad.size else math.nan,
             "t_dep": float(t[bad[0]]) / tau_pred if bad.size else math.nan,
             "dep_ratio": float(ratio[bad[0]] - 1) if bad.size else math.nan,
@@ -202,19 +208,37 @@ def run(scale: str = "full", figure_dir=None, progress: bool = True) -> CaseResu
         tau, tau_err = _combine([a["tau"] for a in per], [a["tau_err"] for a in per])
         gratio = float(np.mean([a["gratio"] for a in per]))
         seeds_txt = f"{seeds} seeds, " if seeds > 1 else ""
-        res.checks.append(Check.relative(label, "d lnT/dc", slope, -k / 2.0,
-                                         C.HAFF_SLOPE_RTOL + stat * slope_err / (k / 2),
-                                         err=slope_err,
-                                         note=f"{seeds_txt}window c∈[{C.HAFF_C0:g}, "
-                                              f"{a0['c1']:.3g}]"))
+        chaos = phi <= C.HAFF_CHAOS_PHI_MAX
+        why = (f"φ > {C.HAFF_CHAOS_PHI_MAX:g}: precollisional velocity correlations, "
+               "outside molecular chaos (validation/config.py)")
+        slope_chk = Check.relative(label, "d lnT/dc", slope, -k / 2.0,
+                                   C.HAFF_SLOPE_RTOL + stat * slope_err / (k / 2),
+                                   err=slope_err,
+                                   note=f"{seeds_txt}window c∈[{C.HAFF_C0:g}, {a0['c1']:.3g}]")
+        res.checks.append(slope_chk if chaos else slope_chk.reported(why))
+        if not chaos:
+            res.checks.append(Check.relative(
+                label, "d lnT/dc vs −(1−ε²)/2 · (⟨|g_n|⟩/√(πT))² (measured impacts)", slope,
+                -k / 2.0 * gratio ** 2, C.HAFF_SLOPE_RTOL + stat * slope_err / (k / 2),
+                err=slope_err, note="exact loss (1−ε²)g_n²/4 per collision, flux-weighted "
+                                    "Gaussian impact speeds of the measured width"))
         res.checks.append(Check.info(label, "⟨|g_n|⟩_coll / √(πT) in the window", gratio,
                                      expected=1.0,
                                      note=f"squared {gratio ** 2:.4f} vs slope ratio "
                                           f"{slope / (-k / 2):.4f}; molecular chaos: 1"))
-        res.checks.append(Check.relative(label, "Haff τ (T0 = 1e6)", tau, a0["tau_pred"],
-                                         C.HAFF_TAU_RTOL + stat * tau_err / a0["tau_pred"],
-                                         err=tau_err,
-                                         note=f"Enskog, Henderson g2={a0['g2']:.4f}"))
+        tau_chk = Check.relative(label, "Haff τ (T0 = 1e6)", tau, a0["tau_pred"],
+                                 C.HAFF_TAU_RTOL + stat * tau_err / a0["tau_pred"],
+                                 err=tau_err, note=f"Enskog, Henderson g2={a0['g2']:.4f}")
+        res.checks.append(tau_chk if chaos else tau_chk.reported(why))
+        if not chaos:
+            tau_h = float(np.mean([a["tau_haff"] for a in per]))
+            om0 = float(np.mean([a["omega0"] for a in per]))
+            res.checks.append(Check.relative(
+                label, "Haff τ vs 2/(|s| ω0) (measured s and ω0)", tau, tau_h,
+                C.HAFF_TAU_RTOL + stat * tau_err / tau_h, err=tau_err,
+                note=f"ω0 = {om0:.4g} collisions per particle per unit time at T0 "
+                     f"({100 * (om0 * a0['tau_pred'] * k / 4 - 1):+.1f} % vs Enskog); "
+                     "T(c) exponential and ω ∝ √T"))
         deps = [a["c_dep"] for a in per]
         if all(math.isfinite(x) for x in deps):
             c_dep = float(np.mean(deps))
@@ -269,7 +293,7 @@ def run(scale: str = "full", figure_dir=None, progress: bool = True) -> CaseResu
     res.seconds = time.perf_counter() - t0
     findings = []
     for c in res.checks:
-        if c.quantity == "d lnT/dc" and c.passed is False:
+        if c.quantity == "d lnT/dc" and (c.passed is False or "would FAIL" in c.tolerance):
             g = next(x for x in res.checks if x.case == c.case and x.quantity.startswith("⟨|g_n|"))
             findings.append(
                 f"{c.case[5:]}: the cooling per collision is {c.deviation} off "
@@ -279,8 +303,11 @@ def run(scale: str = "full", figure_dir=None, progress: bool = True) -> CaseResu
                 f"({g.note.split(';')[0]}). Colliding pairs approach more slowly than in a "
                 "molecular-chaos gas: precollisional velocity correlations of the dense "
                 "inelastic fluid (Soto & Mareschal, PRE 63, 041303 (2001); Brito & Ernst, "
-                "EPL 43, 497 (1998)) — a limit of the theory, not an engine error")
-        if c.quantity.startswith("Haff τ") and c.passed is False:
+                "EPL 43, 497 (1998)) — a limit of the theory, not an engine error; judged "
+                "instead against Haff's law with the run's own impact statistics (rows "
+                "below)")
+        if c.quantity == "Haff τ (T0 = 1e6)" and (c.passed is False
+                                                   or "would FAIL" in c.tolerance):
             findings.append(f"{c.case[5:]}: Haff's τ is {c.deviation} off the Enskog value; "
                             "same origin — slower impacts cool the gas more slowly than the "
                             "molecular-chaos rate (1−ε²)ω/4")

@@ -80,6 +80,14 @@ class Check:
         return cls(case, quantity, float(measured), float(err), float(expected),
                    f"±{_pct(rtol)}", passed, dev, note)
 
+    def reported(self, why: str) -> Check:
+        """This comparison as a report-only row, its deviation and its would-be
+        verdict kept in the tolerance column (``why``: why it is not judged)."""
+        was = "PASS" if self.passed else "FAIL"
+        return Check(self.case, self.quantity, self.measured, self.err, self.expected,
+                     f"{self.tolerance} (would {was}; not judged: {why})", None,
+                     self.deviation, self.note)
+
     @classmethod
     def equal(cls, case, quantity, measured, expected, note=""):
         """Pass when measured == expected exactly (integers, counts)."""

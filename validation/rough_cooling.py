@@ -206,9 +206,15 @@ def run(scale: str = "full", figure_dir=None, progress: bool = True) -> CaseResu
             note += f"; frozen + elastic cutoffs = {odd}"
         # small (test) scale: 8 seeds, so the statistical error joins the allowance
         stat = C.N_SIGMA * err / r_ode if scale == "small" else 0.0
-        res.checks.append(Check.relative(label, "R = T_rot/T_tr vs two-temperature ODE R(c), "
-                                         "same c", mean, r_ode, C.ROUGH_RTOL + stat, err=err,
-                                         note=note))
+        th = Check.relative(label, "R = T_rot/T_tr vs two-temperature ODE R(c), same c",
+                            mean, r_ode, C.ROUGH_RTOL + stat, err=err, note=note)
+        if abs(d_mean / r_ode - 1.0) > C.ROUGH_ODE_VALID_RTOL:
+            # the DSMC (same rule, molecular chaos, no Gaussian closure) is itself
+            # further from the ODE than its tolerance: the closure does not hold
+            th = th.reported(f"the DSMC is {100 * (d_mean / r_ode - 1):+.1f} % off the ODE, "
+                             f"beyond ±{100 * C.ROUGH_ODE_VALID_RTOL:g} %: Gaussian closure "
+                             "invalid here, the DSMC row is the judged expectation")
+        res.checks.append(th)
         sig = math.hypot(err, d_err)
         res.checks.append(Check.statistical(label, "R engine vs molecular-chaos DSMC", mean,
                                             sig, d_mean, C.N_SIGMA,
@@ -271,7 +277,14 @@ def run(scale: str = "full", figure_dir=None, progress: bool = True) -> CaseResu
     findings = []
     for k in range(0, len(res.checks), 4):
         th, mc, _, late = res.checks[k:k + 4]
-        if th.passed is False and mc.passed:
+        if th.passed is None and mc.passed:
+            findings.append(f"{th.case[6:]}: the engine agrees with the molecular-chaos DSMC "
+                            f"({mc.deviation}), the judged expectation here; it is "
+                            f"{100 * (th.measured / th.expected - 1):+.2f} % off the Gaussian "
+                            f"two-temperature ODE, as is the DSMC itself "
+                            f"({100 * (mc.expected / th.expected - 1):+.1f} %), whose late "
+                            f"plateau is {late.note.split(':')[0]} off R* (info rows)")
+        elif th.passed is False and mc.passed:
             findings.append(f"{th.case[6:]}: the engine is "
                             f"{100 * (th.measured / th.expected - 1):+.2f} % "
                             f"({(th.measured - th.expected) / th.err:+.1f}σ) off the ODE at the "
@@ -286,7 +299,9 @@ def run(scale: str = "full", figure_dir=None, progress: bool = True) -> CaseResu
         finding_text = (" **Findings:** " + "; ".join(findings) + ". The DSMC shows the "
                         "shortfall to be the Gaussian closure of the two-temperature theory "
                         "at strong dissipation, larger than the 'few %' of LHMZ 1998, not an "
-                        "engine error.")
+                        "engine error; where the DSMC is more than "
+                        f"{100 * C.ROUGH_ODE_VALID_RTOL:g} % off the ODE (a criterion on the "
+                        "DSMC and the ODE alone, validation/config.py) the ODE row is info.")
     res.summary = (
         f"N = {side * side} rough disks (q = 1/2, constant ε and β via μ = 1e6) at φ = "
         f"{C.ROUGH_PHI:g} (a box of ~5 mean free paths, which stays homogeneous), fully "

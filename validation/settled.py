@@ -25,10 +25,11 @@ What must hold (tolerances in validation.config)
   into potential energy — so "U monotone" is reported as the number of sampled
   intervals where U rose and checked in the exact form U(t2) ≤ U(t1) + K(t1)
   (t2 > t1), plus U(end) < U(start).
-* Reported, not judged: contacts per disk, the fraction with ≥ 2 contacts
-  (floor and bed count) — 1 for a packing in mechanical equilibrium, but the
-  spec §4 rest rule freezes slowly moving disks without testing equilibrium —
-  events per disk.
+* Every disk has at least two contacts (floor and bed count), within the same
+  gap: the engine's balance test (ours, spec §4.4, granular/_stability.py)
+  releases disks at rest that cannot stand and settles on; this is its check
+  from the positions alone.
+* Reported, not judged: contacts per disk, events per disk.
 """
 
 from __future__ import annotations
@@ -64,7 +65,8 @@ def settle_sampled(system: granular.System, dt: float, max_steps: int) -> dict:
     dict
         ``t``, ``K``, ``U``, ``n_rest`` (ndarrays), ``reason`` of the final
         settle call, ``events``, ``forced_rests``, ``max_overlap_d``,
-        ``events_per_disk`` (dict of the final call).
+        ``events_per_disk`` (dict of the final call), ``stability`` (text: the
+        balance test's release rounds in the final call).
     """
     t, K, U, nr = [system.time], [system.kinetic_energy], [system.potential_energy], [0]
     forced = 0
@@ -79,6 +81,9 @@ def settle_sampled(system: granular.System, dt: float, max_steps: int) -> dict:
             break
     s = system.settle()
     forced += s.zeno.get("forced_rests", 0)
+    st = s.stability
+    stability = (f"{st.get('release_rounds', 0)} release rounds, {st.get('released', 0)} "
+                 f"released, {st.get('unbalanced_at_rest', 0)} left unbalanced")
     t.append(system.time)
     K.append(system.kinetic_energy)
     U.append(system.potential_energy)
@@ -86,7 +91,7 @@ def settle_sampled(system: granular.System, dt: float, max_steps: int) -> dict:
     return {"t": np.array(t), "K": np.array(K), "U": np.array(U), "n_rest": np.array(nr),
             "reason": s.reason, "events": system.n_events, "forced_rests": forced,
             "max_overlap_d": s.corrections.get("max_overlap_d", math.nan),
-            "events_per_disk": s.events_per_disk}
+            "events_per_disk": s.events_per_disk, "stability": stability}
 
 
 def contact_analysis(p: np.ndarray, bed_x: np.ndarray, d: float, period: float = 1.0,
@@ -188,9 +193,11 @@ def _checks(label: str, sysm: granular.System, samp: dict, U0: float) -> tuple[l
     z = ca["z"]
     out.append(Check.info(label, "mean contacts per disk", float(z.mean()),
                           note=f"histogram z=0..6: {np.bincount(z, minlength=7)[:7].tolist()}"))
-    out.append(Check.info(label, "fraction with ≥ 2 contacts", float(np.mean(z >= 2)),
-                          expected=1.0,
-                          note="1 in mechanical equilibrium; the rest rule does not test it"))
+    out.append(Check.bound(label, "fraction with ≥ 2 contacts (floor/bed count)",
+                           float(np.mean(z >= 2)), 1.0, upper=False, expected=1.0,
+                           tolerance=f"= 1 (gap ≤ {C.SETTLE_GAP_TOL:g} d)",
+                           note=f"{int(np.sum(z < 2))} with fewer; engine balance test: "
+                                f"{samp['stability']}"))
     g = ca["gaps"]
     out.append(Check.info(label, "contact gaps / d: median, 99th percentile",
                           float(np.median(g)),
@@ -273,9 +280,11 @@ def run(scale: str = "full", figure_dir=None, progress: bool = True) -> CaseResu
         "finished with settle(). Overlaps and contacts are computed from the final "
         "positions with a KD-tree, independently of the engine. Energy E = K + U must never "
         "increase; U alone may (bounces), so its exact bound U(t+dt) ≤ U(t) + K(t) is "
-        "checked and the number of intervals with rising U is reported. The fraction of "
-        "disks with ≥ 2 contacts is reported, not judged: the rest rule freezes slow disks "
-        "without testing mechanical equilibrium.")
+        "checked and the number of intervals with rising U is reported. Every disk must be "
+        "supported (floor, bed or a lower disk) and have ≥ 2 contacts: the engine's balance "
+        "test (ours, spec §4.4) releases disks at rest whose contacts cannot hold them "
+        "within their friction cones and settles on; the rows judge the result from the "
+        "positions alone, and their notes give the release rounds of the final settle.")
     return res
 
 
