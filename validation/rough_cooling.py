@@ -281,8 +281,8 @@ def run(scale: str = "full", figure_dir=None, progress: bool = True) -> CaseResu
             findings.append(f"{th.case[6:]}: the engine agrees with the molecular-chaos DSMC "
                             f"({mc.deviation}), the judged expectation here; it is "
                             f"{100 * (th.measured / th.expected - 1):+.2f} % off the Gaussian "
-                            f"two-temperature ODE, as is the DSMC itself "
-                            f"({100 * (mc.expected / th.expected - 1):+.1f} %), whose late "
+                            f"two-temperature ODE, and the DSMC itself "
+                            f"{100 * (mc.expected / th.expected - 1):+.1f} %; its late "
                             f"plateau is {late.note.split(':')[0]} off R* (info rows)")
         elif th.passed is False and mc.passed:
             findings.append(f"{th.case[6:]}: the engine is "
