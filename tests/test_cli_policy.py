@@ -252,6 +252,16 @@ def _reproducible(out: Path) -> dict:
     return files
 
 
+def _ctrl_c_reaches_it() -> None:
+    """In the child: SIGINT at its default, as in a terminal.
+
+    A test run started in the background of a non-interactive shell inherits
+    SIGINT ignored, and Python then keeps ignoring it (rightly: a command
+    started that way is not meant to be stopped by Ctrl-C).
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _stop_after_first_checkpoint(proc, out: Path, sig, delay: float) -> bool:
     ckpt = sorted(out.glob("run*.checkpoint.npz"))
     deadline = time.monotonic() + 180
@@ -280,7 +290,7 @@ def test_interrupt_at_a_random_moment_then_rerun_gives_every_file_byte_for_byte(
     for attempt in range(5):  # a delay past the end of the run is drawn again, shorter
         out = tmp_path / f"run{attempt}"
         proc = subprocess.Popen(_simulate(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True)
+                                text=True, preexec_fn=_ctrl_c_reaches_it)
         stopped = _stop_after_first_checkpoint(proc, out, sig, rng.uniform(0, 0.4 / (attempt + 1)))
         _, err = proc.communicate(timeout=120)
         if stopped:
@@ -300,7 +310,7 @@ def test_ctrl_c_stops_the_dask_workers_and_keeps_the_checkpoints(tmp_path):
     out = tmp_path / "ens"
     args = _simulate(out, "--runs", "2", "--workers", "2")
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_ctrl_c_reaches_it)
     stopped = _stop_after_first_checkpoint(proc, out, signal.SIGINT, 0.05)
     if stopped:
         os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C reaches the whole group
