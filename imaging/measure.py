@@ -190,6 +190,12 @@ def measure_scan(
                     f"({rho_nominal:.4f}) differ by {abs(rho - rho_nominal):.4f} > "
                     f"{config.RHO_NOMINAL_WARNING}: check the diameter and the overlay."
                 )
+            if rho_nominal > ccfg.HEX_CLOSE_PACKING:
+                warnings.append(
+                    f"ρ at the nominal diameters ({rho_nominal:.4f}) exceeds hexagonal close "
+                    f"packing π/(2√3) = {ccfg.HEX_CLOSE_PACKING:.4f}, which no packing of equal "
+                    "disks exceeds: the given diameter is too large for these disks."
+                )
         xy = disks[["x_px", "y_px"]].to_numpy(float)
         if polygon_px is not None:
             n_in = int(points_in_polygon(xy, polygon_px).sum()) if len(xy) else 0
@@ -351,7 +357,7 @@ def summary_line(name: str, info: dict) -> str:
     if c.get("doubtful") or c.get("holes"):
         extra = f", {c['doubtful']} doubtful, {c['holes']} holes (see overlay)"
     rho_warnings = [w for w in info.get("warnings", []) if w.startswith("ρ ")]
-    tail = "".join(f"; warning: {w}" for w in rho_warnings)
+    tail = "".join(f"; warning: {w.rstrip('.')}" for w in rho_warnings)
     return (
         f"{name}: {c['disks']} disks ({c['edge']} at the border){extra}, d = {_d_text(info)} "
         f"({info['diameter_source']}), {rho_txt}, {info['elapsed_s']:.1f} s{tail}"

@@ -412,3 +412,13 @@ def test_a_scan_of_another_dpi_without_a_header_gets_a_hint_naming_dpi(tmp_path)
     assert "pass the scan's --dpi" in line and "300" in line.split("usual settings there")[1]
     args = [tmp_path / "nohdr.png", "--dpi", "300", "--out", tmp_path / "o"]
     assert _call("detect", args)[0] == 0  # the hint works
+
+
+def test_a_nominal_diameter_too_large_for_the_disks_warns(tmp_path):
+    """--diameter-mm 4.4 on 4 mm disks: ρ at the nominal d above close packing is said."""
+    code, out, _ = _call("detect", [ROOT / "fixtures" / "scans" / "demo_4mm_600dpi.png",
+                                    "--diameter-mm", "4.4", "--out", tmp_path, "--no-progress"])
+    assert code == 0
+    assert "exceeds hexagonal close packing" in out and ".;" not in out
+    meta = json.loads((tmp_path / "demo_4mm_600dpi.json").read_text())
+    assert any("close packing" in w for w in meta["warnings"])
