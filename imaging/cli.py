@@ -59,20 +59,21 @@ def _dpi(text: str) -> float:
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
-def _diameter(text: str):
-    try:
-        kind, vals = parse_sizes(text, "mm", "--diameter-mm")
-    except ValueError as e:
-        raise argparse.ArgumentTypeError(str(e)) from None
-    return vals[0] if kind == "single" else text
+def _sizes(unit: str, option: str):
+    """argparse type of a size option: one size (a float) or a list/range (the text)."""
+
+    def parse(text: str):
+        try:
+            kind, vals = parse_sizes(text, unit, option)
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+        return vals[0] if kind == "single" else text
+
+    return parse
 
 
-def _diameter_px(text: str):
-    try:
-        kind, vals = parse_sizes(text, "px", "--diameter-px")
-    except ValueError as e:
-        raise argparse.ArgumentTypeError(str(e)) from None
-    return vals[0] if kind == "single" else text
+_diameter = _sizes("mm", "--diameter-mm")
+_diameter_px = _sizes("px", "--diameter-px")
 
 
 def _region(text: str):
