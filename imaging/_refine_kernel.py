@@ -556,6 +556,11 @@ def measure_rims(
     tail_frac,
     dark_frac,
     min_rays,
+    nb_ptr,
+    nb_idx,
+    nb_x,
+    nb_y,
+    nb_reach,
     sg_lo,
     sg_hi,
     mode,
@@ -571,9 +576,15 @@ def measure_rims(
     radius ``r_in``. A ray counts when its last ``tail_px / 2`` px are at the
     background (the 25 % quantile of those tails + ``tail_frac`` x contrast)
     and nothing beyond 1.5 px rises to ``dark_frac`` x contrast (no touching
-    neighbour). Their mean profile is fitted with a generic rim: the face
-    level F for u < ui, a linear segment of width w from level L1 to L2, the
-    background B beyond ui + w, all blurred by one Gaussian σ in
+    neighbour). Each ray ends where it enters a neighbour's reach circle
+    (disk k's neighbours: ``nb_idx[nb_ptr[k]:nb_ptr[k + 1]]``, circles of
+    radius ``nb_reach`` px about (``nb_x``, ``nb_y``), indexed like those
+    arrays): beyond it the neighbour's blurred light adds to the profile.
+    The mean profile averages, at each u, the rays that reach it; it ends
+    where fewer than ``min_rays`` do, and a profile ending before
+    ``tail_px`` beyond the edge is not fitted. It is fitted with a generic
+    rim: the face level F for u < ui, a linear segment of width w from level
+    L1 to L2, the background B beyond ui + w, all blurred by one Gaussian σ in
     [sg_lo, sg_hi] (``sg_lo == sg_hi``: σ fixed, the image's measured blur).
     ``mode`` is the image's rim family: RIM_FLAT (L1 = L2: a dark ring, a
     bright bevel, or no segment) or RIM_RAMP (L1 = F: an edge that darkens or
@@ -603,6 +614,8 @@ def measure_rims(
     rise = np.empty(n_rays)
     use = np.zeros(n_rays, dtype=np.bool_)
     mean = np.empty(m)
+    cnt = np.empty(m)
+    stop = np.empty(n_rays, dtype=np.int64)
     q15 = int(np.ceil((inside_px + 1.5) / step))
     for k in range(n):
         out[k, 4] = 1.0
@@ -621,13 +634,33 @@ def measure_rims(
             yb = yc[k] + s1 * sn
             if not _segment_inside(xa, ya, xb, yb, wd, h):
                 continue
+            # the ray is used up to where a neighbour's light can reach: its
+            # circle of radius nb_reach (its silhouette plus the blur's reach)
+            t_stop = 1e30
+            for t_i in range(nb_ptr[k], nb_ptr[k + 1]):
+                g = nb_idx[t_i]
+                gx = nb_x[g] - xc[k]
+                gy = nb_y[g] - yc[k]
+                b = gx * c + gy * sn
+                cc = gx * gx + gy * gy - nb_reach[g] * nb_reach[g]
+                disc = b * b - cc
+                if b > 0.0 and disc > 0.0:
+                    t_stop = min(t_stop, b - np.sqrt(disc))
+            last = m
+            for q in range(m):
+                if r_in[k] + u[q] > t_stop:
+                    last = q
+                    break
+            if last < q15 + n_tail:
+                continue  # a neighbour's light right outside the edge: no profile
+            stop[j] = last
             acc = 0.0
             hi_v = -1e30
-            for q in range(m):
+            for q in range(last):
                 s = r_in[k] + u[q]
                 v = sign * _bilinear(img, xc[k] + s * c, yc[k] + s * sn)
                 prof[j, q] = v
-                if q >= m - n_tail:
+                if q >= last - n_tail:
                     acc += v
                 if q >= q15:
                     hi_v = max(hi_v, v)
@@ -650,25 +683,34 @@ def measure_rims(
         n_u = 0
         for q in range(m):
             mean[q] = 0.0
+            cnt[q] = 0.0
         for j in range(n_rays):
             if not use[j]:
                 continue
             if tail[j] > bg + tail_frac * contrast or rise[j] > bg + dark_frac * contrast:
                 continue
-            for q in range(m):
+            for q in range(stop[j]):
                 mean[q] += prof[j, q]
+                cnt[q] += 1.0
             n_u += 1
         out[k, 3] = n_u
         if n_u < min_rays:
             continue
+        m_k = m  # the profile ends where fewer than min_rays rays reach
         for q in range(m):
-            mean[q] /= n_u
-        fit = _rim_fit(u, mean, m, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab)
+            if cnt[q] < min_rays:
+                m_k = q
+                break
+            mean[q] /= cnt[q]
+        if m_k < m:
+            if u[m_k - 1] < tail_px:
+                continue  # too short to see the background beyond the rim
+        fit = _rim_fit(u, mean, m_k, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab)
         if fit[7] >= 1e299:
             continue  # no fit: the disk takes the image's median offset
         ui, w, sg = fit[0], fit[1], fit[2]
         b_l, f_l, l1, l2 = fit[3], fit[4], fit[5], fit[6]
-        out[k, 6] = fit[7] / m  # mean squared residual of the fit (levels²)
+        out[k, 6] = fit[7] / m_k  # mean squared residual of the fit (levels²)
         drop = f_l - b_l
         out[k, 0] = ui
         out[k, 2] = sg

@@ -122,6 +122,11 @@ RIM_MAX_WIDTH_R = 0.17
 RIM_MAX_WIDTH_MIN_PX = 3.0  # ... but at least this (low dpi)
 RIM_TAIL_PX = 4.0  # profile continues this far beyond the widest ring (ours, ~3 σ)
 RIM_TAIL_FRACTION = 0.015  # a ray's tail must be within this x contrast of the background (ours)
+# a neighbour's light reaches this many blur σ beyond its silhouette (Gaussian
+# tail 0.13 % at 3σ); rays of a rim profile stop there (ours)
+RIM_NEIGHBOUR_SIGMAS = 3.0
+# ... unless that leaves fewer than this fraction of the sample's profiles (ours)
+RIM_CUT_KEEP = 0.5
 RIM_MIN_RAYS = 8  # fewer clean rays: the disk takes the scan's median rim offset (ours)
 RIM_SIGMA_RANGE_PX = (0.3, 4.0)  # blur σ allowed in the free fit (px; ours, wide: issue 13 ≤ 3)
 RIM_BLUR_SAMPLE = 100  # disks whose fits give the image's blur σ and rim family (ours)

@@ -57,28 +57,31 @@ Pipeline
 
 3b. **Outer silhouette** (end of step 3, before the clean-up;
    :func:`imaging._refine_kernel.measure_rims`). The steepest drop of step 3
-   need not be the disk's outline: a chamfered cylinder's 45° facet shows as
-   a flat dark ring at the rim (see :mod:`imaging.synthetic`), a rounded
-   edge as a ramp, a polished bevel as a bright ring, and the outline is the
-   outer end of any of them. Per disk, 48 rays from the refined centre whose
-   far end reaches the open background (not a touching neighbour) are
-   averaged, and the mean profile is fitted with a generic rim: face level, a
-   linear segment of width w from ui, background, all blurred by one
-   Gaussian σ, the levels solved exactly for each (ui, w, σ). Two things are
-   the image's, measured on a sample of up to 100 disks: the rim family (a
-   flat segment, or a ramp from the face level: the one whose fits leave the
-   least residual over a grid of σ, a fit that does not converge counting as
-   that disk's worst converged residual) and σ (the median of free fits of
-   that family). The profile starts 4 px inside the steepest drop, or 3 σ
-   when the blur measured is wider (the face level must be seen beyond the
-   blurred steps), and then both are measured again. Every disk is then
-   fitted with both fixed, which keeps w from
-   trading off against the blur. The radius becomes r + ui + w (the outer
-   end of the segment) when the segment differs from the background by 4 %
-   of the drop, else r + ui (no chamfer), plus σ²/2r (a blurred circle's
-   level crossings lie that far inside it). The segment is measured per
-   disk, not assumed; disks with too few clean rays take the image's median
-   offset. The centre stays that of step 3.
+   need not be the disk's outline: a chamfered cylinder's 45° facet shows as a
+   flat dark ring at the rim (see :mod:`imaging.synthetic`), a rounded edge as
+   a ramp, a polished bevel as a bright ring, and the outline is the outer end
+   of any of them. Per disk, 48 rays from the refined centre whose far end
+   reaches the open background (not a touching neighbour) are averaged, each
+   up to where a neighbour's light can reach (its steepest edge plus the
+   image's median rim offset plus 3 σ), and the mean profile is fitted with a
+   generic rim: face level, a linear segment of width w from ui, background,
+   all blurred by one Gaussian σ, the levels solved exactly for each (ui, w,
+   σ). Two things are the image's, measured on a sample of up to 100 disks:
+   the rim family (a flat segment, or a ramp from the face level: the one
+   whose fits leave the least residual over a grid of σ, a fit that does not
+   converge counting as that disk's worst converged residual) and σ (the
+   median of free fits of that family). The profile starts 4 px inside the
+   steepest drop, or 3 σ when the blur measured is wider (the face level must
+   be seen beyond the blurred steps), and then both are measured again; and
+   again on profiles cut at the neighbours' light (uncut when that leaves
+   fewer than half of the sample's profiles: a blur wider than the gaps).
+   Every disk is then fitted with both fixed, which keeps w from trading off
+   against the blur. The radius becomes r + ui + w (the outer end of the
+   segment) when the segment differs from the background by 4 % of the drop,
+   else r + ui (no chamfer), plus σ²/2r (a blurred circle's level crossings
+   lie that far inside it). The segment is measured per disk, not assumed;
+   disks with too few clean rays take the image's median offset. The centre
+   stays that of step 3.
 
 Accuracy (``benchmarks/bench_detect.py``, default realism): centre RMSE
 ~0.032 px (a common offset of ~0.02 px towards the lamp: the brighter
@@ -596,7 +599,8 @@ def _outer_edge(img, sign, res, radius):
 
     :func:`imaging._refine_kernel.measure_rims` fits the rim per disk with the
     image's rim family and blur σ (measured first on a sample, see the module
-    docstring, step 3b); disks without enough clean rays take the median
+    docstring, step 3b); each ray stops where a neighbour's light begins
+    (:func:`_neighbour_lists`); disks without enough clean rays take the median
     offset of the others (the rims are machined alike on all cylinders).
     Returns the corrected kernel output and σ (px; None when not measured).
     """
@@ -605,7 +609,9 @@ def _outer_edge(img, sign, res, radius):
         return res, None
     w_max = max(config.RIM_MAX_WIDTH_MIN_PX, config.RIM_MAX_WIDTH_R * float(np.median(radius)))
 
-    def run(sel, sg_lo, sg_hi, mode, inside):
+    def run(sel, sg_lo, sg_hi, mode, inside, nb=None):
+        sel_idx = np.arange(len(res))[sel]
+        ptr, nbi, reach = _neighbour_lists(res, ok, sel_idx, nb, w_max + config.RIM_TAIL_PX)
         return measure_rims(
             img,
             float(sign),
@@ -622,6 +628,11 @@ def _outer_edge(img, sign, res, radius):
             config.RIM_TAIL_FRACTION,
             config.OUTSIDE_DARK_FRACTION,
             config.RIM_MIN_RAYS,
+            ptr,
+            nbi,
+            res[:, 0].copy(),
+            res[:, 1].copy(),
+            reach,
             sg_lo,
             sg_hi,
             mode,
@@ -651,8 +662,26 @@ def _outer_edge(img, sign, res, radius):
         if again is None:
             break  # too few clean profiles that long: keep the narrower window's measure
         inside, (mode, sigma) = wider, again
-    # 2. every disk with that σ and that rim family
-    rim = _run_chunks(lambda sl: run(sl, sigma, sigma, mode, inside), len(res))
+    # 2. the neighbours' light: each ray is used only up to where a
+    #    neighbour's silhouette (its steepest edge + the sample's median
+    #    offset) plus RIM_NEIGHBOUR_SIGMAS σ of blur begins, and the family
+    #    and σ are measured again on profiles so cut
+    nb = None
+    first = run(sample, sigma, sigma, mode, inside)
+    good = first[:, 4] == 0
+    if good.any():
+        delta = max(0.0, float(np.median(first[good, 0] + first[good, 1])))
+        reach = res[:, 2] + delta + config.RIM_NEIGHBOUR_SIGMAS * sigma
+        cut = run(sample, sigma, sigma, mode, inside, reach)
+        # cut profiles are used when most disks keep one (the blur is narrower
+        # than the gaps); else the rays run into the neighbours' light regardless
+        if (cut[:, 4] == 0).sum() >= config.RIM_CUT_KEEP * good.sum():
+            again = _rim_family_and_blur(lambda *a: run(sample, *a, inside, reach))
+            if again is not None:
+                mode, sigma = again
+                nb = res[:, 2] + delta + config.RIM_NEIGHBOUR_SIGMAS * sigma
+    # 3. every disk with that σ and that rim family
+    rim = _run_chunks(lambda sl: run(sl, sigma, sigma, mode, inside, nb), len(res))
     fitted = ok & (rim[:, 4] == 0)
     offset = rim[:, 0] + rim[:, 1]
     # a blurred circle's level crossings lie σ²/2r inside its edge (the 1-D
@@ -662,6 +691,38 @@ def _outer_edge(img, sign, res, radius):
     res = res.copy()
     res[ok, 2] += np.where(fitted[ok], offset[ok], fallback)
     return res, sigma
+
+
+def _neighbour_lists(res, ok, sel_idx, reach, window):
+    """Neighbours whose light may enter the rim profiles of the disks ``sel_idx``.
+
+    ``reach`` (N,) px: radius, about each refined centre, beyond which that
+    disk sends no light; None: no neighbour considered. A disk j counts for
+    disk k when its reach circle comes within ``window`` px of k's steepest
+    edge (radius ``res[k, 2]``). Returns CSR pointers (len(sel_idx) + 1,),
+    the neighbours' indices into ``res`` (int64) and the reach (N,) float64.
+    """
+    n = len(sel_idx)
+    if reach is None:
+        return np.zeros(n + 1, np.int64), np.zeros(0, np.int64), np.zeros(len(res))
+    reach = np.asarray(reach, dtype=np.float64)
+    good = np.flatnonzero(ok)
+    pts = res[good, :2]
+    far = float(res[good, 2].max()) + window + float(reach[good].max())
+    pairs = cKDTree(pts).query_pairs(far, output_type="ndarray")
+    k = good[np.concatenate([pairs[:, 0], pairs[:, 1]])]
+    j = good[np.concatenate([pairs[:, 1], pairs[:, 0]])]
+    d = np.hypot(res[k, 0] - res[j, 0], res[k, 1] - res[j, 1])
+    keep = d < res[k, 2] + window + reach[j]
+    k, j = k[keep], j[keep]
+    row = np.full(len(res), -1, np.int64)
+    row[sel_idx] = np.arange(n)
+    r = row[k]
+    k, j, r = k[r >= 0], j[r >= 0], r[r >= 0]
+    order = np.argsort(r, kind="stable")
+    ptr = np.zeros(n + 1, np.int64)
+    np.add.at(ptr, r + 1, 1)
+    return np.cumsum(ptr), j[order].astype(np.int64), reach
 
 
 def _rim_family_and_blur(fit):

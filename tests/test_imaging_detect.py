@@ -113,6 +113,24 @@ def test_outline_of_a_wide_chamfer(profile, tol_px):
     assert abs(m["dr"].mean()) <= tol_px, m["dr"].mean()
 
 
+def test_neighbours_light_does_not_widen_the_outline():
+    """Blur σ = 2 px in a dense packing: rays beyond the rim stop before a neighbour's light.
+
+    The blurred faces and rims of touching neighbours reach into the profile
+    beyond each rim. Taken for the disk's own, they bias this scan's mean
+    radius by -0.32 px (ρ by -0.011); cut where the neighbours' light begins,
+    the mean radius is within 0.2 px of the truth (-0.12 px; the looks
+    benchmark, with twice the disks, gives -0.02 px at this blur).
+    """
+    style = ScanStyle(blur_mm=2.0 * 25.4 / 600)
+    pk = dense_packing(46.0, 46.0, 4.0, 0.84, seed=25)
+    img, truth = render_scan(pk, (1000, 1000), dpi=600, origin_mm=(2.0, 2.0), seed=9, style=style)
+    det = detect_disks(img, 600, 4.0)
+    m = match(det, truth)
+    assert m["recall"] == 1.0 and m["false"] == 0, m
+    assert abs(m["dr"].mean()) <= 0.2, m["dr"].mean()
+
+
 def _darkened_disk(factor):
     """A default-look scan with its most central disk's contrast x ``factor`` and a scratch
     across it; returns (image, truth, that disk's truth row)."""
