@@ -85,13 +85,12 @@ Pipeline
 
 Accuracy (``benchmarks/bench_detect.py``, default realism): centre RMSE
 ~0.032 px (a common offset of ~0.02 px towards the lamp: the brighter
-lamp-side ring pulls the face edge slightly), radius bias ~−0.02 px (ρ bias
-−0.001); without a chamfer 0.023 px and ~0.00 px. Not yet right (see spec
-§9.1): a ramp rim (−0.5 to −1.9 px: under blur a ramp is nearly the same
-profile as a flat ring with a larger σ, and the family choice cannot always
-tell them apart), a flat ring narrower than ~σ (0.05 mm: −0.3 px), a bright
-bevel (+0.05 to +0.13 px; 0.3 mm +1.05 px), blur σ ≥ 1.5 px (−0.14 to
-−1.0 px): in all of them the per-disk ring width trades off against σ.
+lamp-side ring pulls the face edge slightly), radius bias ~+0.002 px (ρ bias
+−0.0002); without a chamfer 0.023 px and ~0.01 px. Not yet right (see spec
+§9.1): a rim narrower than about twice the blur (0.05 mm flat ring −0.43 px,
+0.05-0.1 mm ramp −0.44 to −0.97 px, blur σ = 3 px −1.3 px: a single blurred
+step with a larger σ fits it as well), a ramp of 0.1-0.2 mm (+0.2 px) and a
+bright bevel as wide as the profile window (0.3 mm: +1.3 px).
 
 Disks are bright on a dark background in the experiment's scans (see
 :mod:`imaging.synthetic`), but the polarity is measured, not assumed: the
