@@ -555,6 +555,7 @@ def measure_rims(
     tail_px,
     tail_frac,
     dark_frac,
+    fall_px,
     min_rays,
     nb_ptr,
     nb_idx,
@@ -575,7 +576,8 @@ def measure_rims(
     u ∈ [−inside_px, w_max + tail_px] around the refined (steepest-edge)
     radius ``r_in``. A ray counts when its last ``tail_px / 2`` px are at the
     background (the 25 % quantile of those tails + ``tail_frac`` x contrast)
-    and nothing beyond 1.5 px rises to ``dark_frac`` x contrast (no touching
+    and its profile falls below bg + ``dark_frac`` x contrast within
+    ``fall_px`` of the edge and does not rise to that level again (no touching
     neighbour). Each ray ends where it enters a neighbour's reach circle
     (disk k's neighbours: ``nb_idx[nb_ptr[k]:nb_ptr[k + 1]]``, circles of
     radius ``nb_reach`` px about (``nb_x``, ``nb_y``), indexed like those
@@ -611,12 +613,13 @@ def measure_rims(
     n_tail = max(1, int(0.5 * tail_px / step))
     prof = np.empty((n_rays, m))
     tail = np.empty(n_rays)
-    rise = np.empty(n_rays)
     use = np.zeros(n_rays, dtype=np.bool_)
     mean = np.empty(m)
     cnt = np.empty(m)
     stop = np.empty(n_rays, dtype=np.int64)
     q15 = int(np.ceil((inside_px + 1.5) / step))
+    q0 = int(np.ceil(inside_px / step))  # the steepest edge
+    q_fall_max = int(np.ceil((inside_px + fall_px) / step))
     for k in range(n):
         out[k, 4] = 1.0
         if not ok[k]:
@@ -655,17 +658,13 @@ def measure_rims(
                 continue  # a neighbour's light right outside the edge: no profile
             stop[j] = last
             acc = 0.0
-            hi_v = -1e30
             for q in range(last):
                 s = r_in[k] + u[q]
                 v = sign * _bilinear(img, xc[k] + s * c, yc[k] + s * sn)
                 prof[j, q] = v
                 if q >= last - n_tail:
                     acc += v
-                if q >= q15:
-                    hi_v = max(hi_v, v)
             tail[j] = acc / n_tail
-            rise[j] = hi_v
             use[j] = True
             n_v += 1
         if n_v < min_rays:
@@ -687,7 +686,23 @@ def measure_rims(
         for j in range(n_rays):
             if not use[j]:
                 continue
-            if tail[j] > bg + tail_frac * contrast or rise[j] > bg + dark_frac * contrast:
+            if tail[j] > bg + tail_frac * contrast:
+                continue
+            # the disk's own edge falls to the dark level within fall_px; a
+            # profile that stays bright longer or rises to it again runs into a
+            # touching neighbour
+            dark = bg + dark_frac * contrast
+            q_fall = q0
+            while q_fall < stop[j] and prof[j, q_fall] > dark:
+                q_fall += 1
+            if q_fall > q_fall_max:
+                continue  # not dark soon enough beyond the edge
+            again = False
+            for q in range(q_fall + 1, stop[j]):
+                if prof[j, q] > dark:
+                    again = True
+                    break
+            if again:
                 continue
             for q in range(stop[j]):
                 mean[q] += prof[j, q]

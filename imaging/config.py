@@ -127,6 +127,14 @@ RIM_TAIL_FRACTION = 0.015  # a ray's tail must be within this x contrast of the 
 RIM_NEIGHBOUR_SIGMAS = 3.0
 # ... unless that leaves fewer than this fraction of the sample's profiles (ours)
 RIM_CUT_KEEP = 0.5
+# ... and its own edge must have fallen below OUTSIDE_DARK_FRACTION of the
+# contrast within RIM_FALL_PX of the steepest point, and not rise to it again
+# (no touching neighbour). The distance is doubled, up to RIM_FALL_ROUNDS - 1
+# times, until the rim sample has profiles: a wide blur keeps the disk's own
+# edge bright farther out (a fixed 1.5 px rejected every ray of a 1200-dpi
+# scan, σ = 2.4 px, and left its radii 7 px short; ours)
+RIM_FALL_PX = 1.5
+RIM_FALL_ROUNDS = 3  # 1.5, 3, 6 px (6 px: σ up to ~5 px)
 RIM_MIN_RAYS = 8  # fewer clean rays: the disk takes the scan's median rim offset (ours)
 RIM_SIGMA_RANGE_PX = (0.3, 4.0)  # blur σ allowed in the free fit (px; ours, wide: issue 13 ≤ 3)
 RIM_BLUR_SAMPLE = 100  # disks whose fits give the image's blur σ and rim family (ours)

@@ -626,6 +626,7 @@ def _outer_edge(img, sign, res, radius):
             config.RIM_TAIL_PX,
             config.RIM_TAIL_FRACTION,
             config.OUTSIDE_DARK_FRACTION,
+            fall_px,
             config.RIM_MIN_RAYS,
             ptr,
             nbi,
@@ -649,7 +650,15 @@ def _outer_edge(img, sign, res, radius):
     idx = np.flatnonzero(ok)
     sample = idx[:: max(1, len(idx) // config.RIM_BLUR_SAMPLE)]
     inside = config.RIM_INSIDE_PX
-    choice = _rim_family_and_blur(lambda *a: run(sample, *a, inside))
+    # a ray counts when the disk's own edge has fallen to the dark level within
+    # fall_px of its steepest point: RIM_FALL_PX, doubled until the sample has
+    # profiles (a wide blur keeps the disk's own edge bright farther out)
+    choice = None
+    for k in range(config.RIM_FALL_ROUNDS):
+        fall_px = config.RIM_FALL_PX * 2.0**k  # read by run()
+        choice = _rim_family_and_blur(lambda *a: run(sample, *a, inside))
+        if choice is not None:
+            break
     if choice is None:
         return res, None
     mode, sigma = choice

@@ -131,6 +131,23 @@ def test_neighbours_light_does_not_widen_the_outline():
     assert abs(m["dr"].mean()) <= 0.2, m["dr"].mean()
 
 
+def test_outline_at_1200_dpi():
+    """A 1200-dpi scan: the blur (σ = 2.4 px) keeps each disk's own edge bright 1.5 px out.
+
+    The rim profiles' neighbour test once required the profile to be dark
+    from 1.5 px beyond the steepest edge, which no ray of this scan passes:
+    the scan kept its face-edge radii, 7 px (the chamfer ring) short, and
+    ρ was 0.11 low. The distance is now widened until the profiles are
+    measured: the mean radius is within 0.1 px (0.002 mm) of the truth.
+    """
+    pk = dense_packing(22.0, 22.0, 4.0, 0.82, seed=26)
+    img, truth = render_scan(pk, (1000, 1000), dpi=1200, origin_mm=(0.5, 0.5), seed=10)
+    det = detect_disks(img, 1200, 4.0)
+    m = match(det, truth)
+    assert m["recall"] == 1.0 and m["false"] == 0, m
+    assert abs(m["dr"].mean()) <= 0.1, m["dr"].mean()
+
+
 def _darkened_disk(factor):
     """A default-look scan with its most central disk's contrast x ``factor`` and a scratch
     across it; returns (image, truth, that disk's truth row)."""
