@@ -137,6 +137,11 @@ RIM_FALL_PX = 1.5
 RIM_FALL_ROUNDS = 3  # 1.5, 3, 6 px (6 px: σ up to ~5 px)
 RIM_MIN_RAYS = 8  # fewer clean rays: the disk takes the scan's median rim offset (ours)
 RIM_SIGMA_RANGE_PX = (0.3, 4.0)  # blur σ allowed in the free fit (px; ours, wide: issue 13 ≤ 3)
+# ... up to this many mm at the scan's scale when that is more: a flatbed's optics
+# blur is bounded in mm (0.05 mm in imaging.synthetic), so in px it grows with the
+# dpi; at 2400 dpi (0.05 mm = 4.7 px) 4 px capped σ and left the radii 1.6 px
+# short (ours: 2× the model's blur; 2.4 px < 4 px at 600 dpi)
+RIM_SIGMA_MAX_MM = 0.1
 RIM_BLUR_SAMPLE = 100  # disks whose fits give the image's blur σ and rim family (ours)
 RIM_SIGMA_GRID = 13  # σ values of the family choice, geometric over RIM_SIGMA_RANGE_PX (x1.24)
 # A ring→background step below this fraction of the whole face→background

@@ -572,12 +572,12 @@ def _refine_chunk(img, sign, c, band, n_rays, step):
     )
 
 
-def _refine_two_pass(img, sign, circles, radius):
+def _refine_two_pass(img, sign, circles, radius, sg_max=config.RIM_SIGMA_RANGE_PX[1]):
     """Coarse pass (few rays, wide band) then fine pass (many rays, narrow band), outer edge.
 
     ``radius``: expected radius (px), scalar or one per circle. Returns the
     kernel output (N, 9) and the image's blur σ (px) measured on the rims
-    (None when too few disks had a clean rim).
+    (None when too few disks had a clean rim), searched up to ``sg_max`` px.
     """
     if img.dtype != np.uint8 and img.dtype != np.float32:  # two kernel specialisations only
         img = img.astype(np.float32)
@@ -590,10 +590,10 @@ def _refine_two_pass(img, sign, circles, radius):
     start = np.where(ok[:, None], coarse[:, :3], circles)
     band = np.where(ok, config.FINE_BAND_PX, wide)
     fine = _refine(img, sign, start, band, config.N_RAYS)
-    return _outer_edge(img, sign, fine, radius)
+    return _outer_edge(img, sign, fine, radius, sg_max)
 
 
-def _outer_edge(img, sign, res, radius):
+def _outer_edge(img, sign, res, radius, sg_max=config.RIM_SIGMA_RANGE_PX[1]):
     """Move each refined radius from the steepest edge to the disk's outer silhouette (px).
 
     :func:`imaging._refine_kernel.measure_rims` fits the rim per disk with the
@@ -607,6 +607,7 @@ def _outer_edge(img, sign, res, radius):
     if not ok.any():
         return res, None
     w_max = max(config.RIM_MAX_WIDTH_MIN_PX, config.RIM_MAX_WIDTH_R * float(np.median(radius)))
+    sg_range = (config.RIM_SIGMA_RANGE_PX[0], float(sg_max))
 
     def run(sel, sg_lo, sg_hi, mode, inside, nb=None):
         sel_idx = np.arange(len(res))[sel]
@@ -656,7 +657,7 @@ def _outer_edge(img, sign, res, radius):
     choice = None
     for k in range(config.RIM_FALL_ROUNDS):
         fall_px = config.RIM_FALL_PX * 2.0**k  # read by run()
-        choice = _rim_family_and_blur(lambda *a: run(sample, *a, inside))
+        choice = _rim_family_and_blur(lambda *a: run(sample, *a, inside), sg_range)
         if choice is not None:
             break
     if choice is None:
@@ -666,7 +667,7 @@ def _outer_edge(img, sign, res, radius):
         wider = config.RIM_INSIDE_SIGMAS * sigma
         if wider <= inside:
             break
-        again = _rim_family_and_blur(lambda *a, i=wider: run(sample, *a, i))
+        again = _rim_family_and_blur(lambda *a, i=wider: run(sample, *a, i), sg_range)
         if again is None:
             break  # too few clean profiles that long: keep the narrower window's measure
         inside, (mode, sigma) = wider, again
@@ -684,7 +685,7 @@ def _outer_edge(img, sign, res, radius):
         # cut profiles are used when most disks keep one (the blur is narrower
         # than the gaps); else the rays run into the neighbours' light regardless
         if (cut[:, 4] == 0).sum() >= config.RIM_CUT_KEEP * good.sum():
-            again = _rim_family_and_blur(lambda *a: run(sample, *a, inside, reach))
+            again = _rim_family_and_blur(lambda *a: run(sample, *a, inside, reach), sg_range)
             if again is not None:
                 mode, sigma = again
                 nb = res[:, 2] + delta + config.RIM_NEIGHBOUR_SIGMAS * sigma
@@ -733,10 +734,11 @@ def _neighbour_lists(res, ok, sel_idx, reach, window):
     return np.cumsum(ptr), j[order].astype(np.int64), reach
 
 
-def _rim_family_and_blur(fit):
+def _rim_family_and_blur(fit, sg_range):
     """The image's rim family and blur σ (px) from fits to a sample of disks; None if too few.
 
     ``fit(sg_lo, sg_hi, mode)`` runs :func:`imaging._refine_kernel.measure_rims`
+    (σ searched over ``sg_range``, px)
     on the sample. The family (a flat segment: ring, bevel, none; or a ramp
     from the face level) and σ: the pair whose fits with σ held fixed leave
     the least total residual over the sample (a profile likelihood on a
@@ -748,7 +750,7 @@ def _rim_family_and_blur(fit):
     ramp). σ is then the median of free fits of that family (the profile's
     minimum is shallow where the rim is narrower than ~2σ).
     """
-    grid = np.geomspace(*config.RIM_SIGMA_RANGE_PX, config.RIM_SIGMA_GRID)
+    grid = np.geomspace(*sg_range, config.RIM_SIGMA_GRID)
     jobs = [(mode, sg) for mode in (RIM_FLAT, RIM_RAMP) for sg in grid]
     with ThreadPoolExecutor(_N_THREADS) as pool:  # the kernel releases the GIL
         out = list(pool.map(lambda j: fit(j[1], j[1], j[0])[:, 6], jobs))
@@ -765,7 +767,7 @@ def _rim_family_and_blur(fit):
         i = int(np.argmin(tot))
         best[mode] = (_parabola_min(np.log(grid), tot, i), tot[i])
     mode = RIM_RAMP if best[RIM_RAMP][1] < config.RIM_RAMP_GAIN * best[RIM_FLAT][1] else RIM_FLAT
-    free = fit(*config.RIM_SIGMA_RANGE_PX, mode)
+    free = fit(*sg_range, mode)
     good = free[:, 4] == 0
     sigma = float(np.median(free[good, 2])) if good.any() else float(np.exp(best[mode][0]))
     return mode, sigma
@@ -794,6 +796,18 @@ def _run_chunks(fn, n):
         return np.concatenate(list(pool.map(fn, slices)))
 
 
+def _blur_limit_px(sizes) -> float:
+    """Largest blur σ (px) the rim fits search: RIM_SIGMA_RANGE_PX's end, or
+    RIM_SIGMA_MAX_MM at the scan's scale when that is more (a scanner's blur is
+    bounded in mm, so its px grow with the dpi; a photo without a scale keeps
+    the px bound)."""
+    sg_max = config.RIM_SIGMA_RANGE_PX[1]
+    if sizes.unit == "mm":
+        px_per_mm = sizes.diameters_px[0] / sizes.values[0]
+        sg_max = max(sg_max, config.RIM_SIGMA_MAX_MM * px_per_mm)
+    return float(sg_max)
+
+
 def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass):
     """Refine, score, reject, fill in missed disks, dedupe, flag edges.
 
@@ -805,7 +819,9 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass):
     n0 = len(circles)
     floor = config.MIN_CONTRAST_FRACTION * _range(img)
     r_exp = expected_radius(circles[:, 2], sizes)
-    res, sigma = _refine_two_pass(img, sign, circles, r_exp) if n0 else (np.zeros((0, 9)), None)
+    sg_max = _blur_limit_px(sizes)
+    res, sigma = (_refine_two_pass(img, sign, circles, r_exp, sg_max) if n0
+                  else (np.zeros((0, 9)), None))
     ref = population_reference(res, sizes)
     score, good = score_candidates(res, circles, r_exp, sizes, ref, floor)
     first = circles
@@ -815,7 +831,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass):
     holes = np.zeros((0, 3))
     if len(extra):
         r_exp2 = expected_radius(extra[:, 2], sizes)
-        res2, _ = _refine_two_pass(img, sign, extra, r_exp2)
+        res2, _ = _refine_two_pass(img, sign, extra, r_exp2, sg_max)
         score2, good2 = score_candidates(res2, extra, r_exp2, sizes, ref, floor)
         res = np.concatenate([res, res2])
         score = np.concatenate([score, score2])
@@ -833,7 +849,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass):
         )
         if len(extra):
             r_exp3 = expected_radius(extra[:, 2], sizes)
-            res3, _ = _refine_two_pass(img, sign, extra, r_exp3)
+            res3, _ = _refine_two_pass(img, sign, extra, r_exp3, sg_max)
             score3, good3 = score_candidates(
                 res3, extra, r_exp3, sizes, ref, floor, judge_contrast=False
             )

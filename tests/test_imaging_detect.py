@@ -148,6 +148,21 @@ def test_outline_at_1200_dpi():
     assert abs(m["dr"].mean()) <= 0.1, m["dr"].mean()
 
 
+def test_outline_at_2400_dpi():
+    """At 2400 dpi the optics' 0.05 mm blur is 4.7 px: σ is searched up to 0.1 mm, not 4 px.
+
+    With σ capped at 4 px the rim fits took the excess blur for a narrower
+    ring and left the radii 1.6 px (0.017 mm) short; the mean radius is now
+    within 0.2 px (0.002 mm).
+    """
+    pk = dense_packing(17.0, 17.0, 4.0, 0.82, seed=27)
+    img, truth = render_scan(pk, (1500, 1500), dpi=2400, origin_mm=(0.5, 0.5), seed=11)
+    det = detect_disks(img, 2400, 4.0)
+    m = match(det, truth)
+    assert m["recall"] == 1.0 and m["false"] == 0, m
+    assert abs(m["dr"].mean()) <= 0.2, m["dr"].mean()
+
+
 def _darkened_disk(factor):
     """A default-look scan with its most central disk's contrast x ``factor`` and a scratch
     across it; returns (image, truth, that disk's truth row)."""
