@@ -154,9 +154,12 @@ def bench_grid(size, seed):
 
 
 def _looks():
-    """(factor, level, ScanStyle) of the family of looks (issue 13 item 4), one factor at a time.
+    """(factor, level, ScanStyle, detect_disks options) of the family of looks (issue 13
+    item 4), one factor at a time.
 
-    Every other parameter keeps the default realism of :class:`ScanStyle`.
+    Every other parameter keeps the default realism of :class:`ScanStyle`;
+    the detector runs with its defaults except where a level says what a user
+    would tell it (the tone curve: ``gamma``).
     """
     base = ScanStyle()
     mm = 1.0 / PX_PER_MM
@@ -189,6 +192,11 @@ def _looks():
         out.append(("bit depth", f"{bits}", replace(base, bit_depth=bits)))
     for pol in ("bright", "dark"):
         out.append(("polarity", pol, replace(base, polarity=pol)))
+    out = [(f, lv, st, {}) for f, lv, st in out]
+    for prof in ("flat", "none"):
+        enc = replace(base, rim_profile=prof, gamma=2.2)
+        out.append((f"gamma 2.2, {prof}", "read as linear", enc, {}))
+        out.append((f"gamma 2.2, {prof}", "--gamma 2.2", enc, {"gamma": 2.2}))
     return out
 
 
@@ -201,11 +209,11 @@ def bench_looks(size, seed, d=4.0, phi=0.82):
     """
     rows = []
     r_exp = 0.5 * d * PX_PER_MM
-    for factor, level, style in _looks():
+    for factor, level, style, options in _looks():
         img, truth = scan(size, d, phi, seed, style)
         t = time.perf_counter()
         try:
-            det = detect_disks(img, DPI, d)
+            det = detect_disks(img, DPI, d, **options)
         except ValueError as e:
             rows.append({"factor": factor, "level": level, "error": str(e)[:60]})
             continue

@@ -3,7 +3,7 @@
 Usage::
 
     detect scans/*.png [--dpi 600] [--diameter-mm 4 | --diameter-px 94] [--out DIR]
-                       [--region x0,x1,y0,y1] [--polarity auto]
+                       [--region x0,x1,y0,y1] [--polarity auto] [--gamma 1]
 
 ``--dpi`` defaults to the resolution in each file's header (scanners record
 it; a camera photo's tag is no scale), else 600 dpi, or no scale at all when
@@ -55,6 +55,7 @@ from compare.regions import PolygonRegion, parse_region, read_polygon_csv
 from imaging import config
 from imaging.detect import read_scan
 from imaging.measure import measure_scan, summary_line, write_outputs
+from imaging.scanfile import check_gamma
 from imaging.sizes import parse_sizes
 from imaging.units import check_dpi
 
@@ -65,6 +66,13 @@ DEFAULT_OUT = os.path.join("out", "detect")
 def _dpi(text: str) -> float:
     try:
         return check_dpi(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def _gamma(text: str) -> float:
+    try:
+        return check_gamma(text)
     except ValueError as e:
         raise argparse.ArgumentTypeError(str(e)) from None
 
@@ -147,6 +155,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="disks brighter or darker than the background (default: measured)",
     )
     p.add_argument(
+        "--gamma",
+        type=_gamma,
+        default=1.0,
+        help="the images' tone curve, level ∝ intensity^(1/GAMMA), undone before detection: "
+        "1 for linear data (default; 16-bit raw scans), about 2.2 for the 8-bit output of most "
+        "scanner drivers and cameras (the outline fit assumes linear intensity)",
+    )
+    p.add_argument(
         "--redo",
         action="store_true",
         help="detect every scan again, also those whose outputs in --out are up to date "
@@ -202,7 +218,7 @@ def _options(args) -> dict:
     elif region is not None:
         region = list(region)
     return {"dpi": args.dpi, "diameter_mm": args.diameter_mm, "diameter_px": args.diameter_px,
-            "region": region, "polarity": args.polarity}
+            "region": region, "polarity": args.polarity, "gamma": args.gamma}
 
 
 def _sha256(path: str) -> str:
@@ -258,6 +274,7 @@ def _detect(cmd, args, argv, files, stems, out) -> int:
                 region_mm=args.region,
                 source=path,
                 polarity=args.polarity,
+                gamma=args.gamma,
             )
             info["command"] = ["detect", *argv]  # with the version: reproducible from the JSON
             info["input"] = wanted

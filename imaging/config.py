@@ -13,6 +13,9 @@ from __future__ import annotations
 # --------------------------------------------------------------------------
 DEFAULT_DPI = 600.0  # the experiment's scanner setting (paper §4: 600 x 600 dpi)
 DPI_RANGE = (50.0, 4800.0)  # flatbed scanners offer 50-4800 dpi; outside this the value is a typo
+# Tone-curve exponents a user may give (--gamma): 1 is linear data, 2.2 the sRGB-like
+# encoding of 8-bit scanner and camera output; outside this range it is a typo (ours)
+GAMMA_RANGE = (0.2, 5.0)
 # Largest image the reader accepts: OpenCV's default CV_IO_MAX_IMAGE_PIXELS (2^30
 # px, imgcodecs); an A4 page at 4800 dpi would be 2.2e9 px.
 MAX_IMAGE_PIXELS = 2**30

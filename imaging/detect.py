@@ -123,7 +123,14 @@ from imaging._refine_kernel import (
     refine_circles,
 )
 from imaging.acceptance import expected_radius, population_reference, score_candidates
-from imaging.scanfile import as_grey, file_dpi, read_scan
+from imaging.scanfile import (
+    as_grey,
+    check_gamma,
+    file_dpi,
+    linearize,
+    read_scan,
+    tone_full_scale,
+)
 from imaging.sizes import resolve_sizes
 from imaging.units import check_dpi
 from imaging.units import px_per_mm as px_per_mm_at
@@ -158,6 +165,7 @@ class DetectorParams:
     sizes_px: tuple  # the same in px
     radius_px: float
     polarity: str  # "bright" or "dark" disks
+    gamma: float  # tone-curve exponent undone before detection (1: linear data)
     hough_scale: float
     hough_min_radius: int
     hough_max_radius: int
@@ -180,6 +188,7 @@ def detect_disks(
     *,
     diameter_px=None,
     polarity: str = "auto",
+    gamma: float = 1.0,
     tile_px: int = config.TILE_CORE_PX,
     first_pass: bool = False,
 ) -> pd.DataFrame:
@@ -204,6 +213,14 @@ def detect_disks(
     polarity : {"auto", "bright", "dark"}, optional
         Whether disks are brighter or darker than the background; ``"auto"``
         measures it.
+    gamma : float, optional
+        The image's tone curve, level ∝ (linear intensity)^(1/gamma): 1 (the
+        default) for linear data, ~2.2 for the 8-bit output of most scanner
+        drivers and cameras. It is undone (:func:`imaging.scanfile.linearize`)
+        for the outline fit only, which models blurred edges, linear in
+        intensity: a 2.2-encoded scan read as linear gives radii 1.3 px too
+        large on unchamfered disks (``benchmarks/bench_detect.py --looks``).
+        Finding the disks uses the stored levels either way.
     tile_px : int, optional
         Side of the tile cores of the first pass (px); bounds its memory.
     first_pass : bool, optional
@@ -236,6 +253,7 @@ def detect_disks(
         whose diameter cannot be estimated.
     """
     img = as_grey(image)
+    gamma = check_gamma(gamma)
     if dpi is not None:
         dpi = check_dpi(dpi)
     elif diameter_px is None:
@@ -264,7 +282,7 @@ def detect_disks(
     circles, hp, small = _hough_tiled(img, sizes.r_lo, sizes.r_hi, int(tile_px))
     sign = _polarity_sign(img, circles, polarity)
     df, n_rejected, measured, holes = _refine_and_clean(
-        img, small, sign, circles, sizes, first_pass
+        img, small, sign, circles, sizes, first_pass, gamma
     )
     px_per_mm = px_per_mm_at(dpi) if dpi is not None else np.nan
     params = DetectorParams(
@@ -278,6 +296,7 @@ def detect_disks(
         sizes_px=tuple(float(v) for v in sizes.diameters_px),
         radius_px=0.5 * float(sizes.nominal_px),
         polarity="bright" if sign > 0 else "dark",
+        gamma=float(gamma),
         n_rays=config.N_RAYS,
         tile_core_px=int(tile_px),
         **hp,
@@ -572,12 +591,15 @@ def _refine_chunk(img, sign, c, band, n_rays, step):
     )
 
 
-def _refine_two_pass(img, sign, circles, radius, sg_max=config.RIM_SIGMA_RANGE_PX[1]):
+def _refine_two_pass(img, sign, circles, radius, sg_max=config.RIM_SIGMA_RANGE_PX[1],
+                     tone=(1.0, 1.0)):
     """Coarse pass (few rays, wide band) then fine pass (many rays, narrow band), outer edge.
 
     ``radius``: expected radius (px), scalar or one per circle. Returns the
     kernel output (N, 9) and the image's blur σ (px) measured on the rims
     (None when too few disks had a clean rim), searched up to ``sg_max`` px.
+    ``tone`` = (gamma, full scale): the outline is fitted on the image
+    linearized by :func:`imaging.scanfile.linearize`.
     """
     if img.dtype != np.uint8 and img.dtype != np.float32:  # two kernel specialisations only
         img = img.astype(np.float32)
@@ -590,7 +612,14 @@ def _refine_two_pass(img, sign, circles, radius, sg_max=config.RIM_SIGMA_RANGE_P
     start = np.where(ok[:, None], coarse[:, :3], circles)
     band = np.where(ok, config.FINE_BAND_PX, wide)
     fine = _refine(img, sign, start, band, config.N_RAYS)
-    return _outer_edge(img, sign, fine, radius, sg_max)
+    if tone[0] == 1.0:
+        return _outer_edge(img, sign, fine, radius, sg_max)
+    lin = fine.copy()  # the face and background levels in the same linear units
+    for col in (6, 7):
+        lin[:, col] = sign * linearize(sign * fine[:, col], *tone)
+    out, sigma = _outer_edge(linearize(img, *tone), sign, lin, radius, sg_max)
+    out[:, 6:8] = fine[:, 6:8]  # scoring compares the stored levels
+    return out, sigma
 
 
 def _outer_edge(img, sign, res, radius, sg_max=config.RIM_SIGMA_RANGE_PX[1]):
@@ -808,7 +837,7 @@ def _blur_limit_px(sizes) -> float:
     return float(sg_max)
 
 
-def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass):
+def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1.0):
     """Refine, score, reject, fill in missed disks, dedupe, flag edges.
 
     Returns (DataFrame, n rejected, measured, holes): ``measured`` holds what
@@ -820,7 +849,8 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass):
     floor = config.MIN_CONTRAST_FRACTION * _range(img)
     r_exp = expected_radius(circles[:, 2], sizes)
     sg_max = _blur_limit_px(sizes)
-    res, sigma = (_refine_two_pass(img, sign, circles, r_exp, sg_max) if n0
+    tone = (gamma, tone_full_scale(img))
+    res, sigma = (_refine_two_pass(img, sign, circles, r_exp, sg_max, tone) if n0
                   else (np.zeros((0, 9)), None))
     ref = population_reference(res, sizes)
     score, good = score_candidates(res, circles, r_exp, sizes, ref, floor)
@@ -831,7 +861,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass):
     holes = np.zeros((0, 3))
     if len(extra):
         r_exp2 = expected_radius(extra[:, 2], sizes)
-        res2, _ = _refine_two_pass(img, sign, extra, r_exp2, sg_max)
+        res2, _ = _refine_two_pass(img, sign, extra, r_exp2, sg_max, tone)
         score2, good2 = score_candidates(res2, extra, r_exp2, sizes, ref, floor)
         res = np.concatenate([res, res2])
         score = np.concatenate([score, score2])
@@ -849,7 +879,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass):
         )
         if len(extra):
             r_exp3 = expected_radius(extra[:, 2], sizes)
-            res3, _ = _refine_two_pass(img, sign, extra, r_exp3, sg_max)
+            res3, _ = _refine_two_pass(img, sign, extra, r_exp3, sg_max, tone)
             score3, good3 = score_candidates(
                 res3, extra, r_exp3, sizes, ref, floor, judge_contrast=False
             )

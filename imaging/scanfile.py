@@ -221,3 +221,58 @@ def as_grey(image: np.ndarray, name: str = "image") -> np.ndarray:
     if img.dtype == np.float32 and not np.all(np.isfinite(img)):
         raise ValueError(f"{name}: the image contains NaN or infinite pixels.")
     return np.ascontiguousarray(img)
+
+
+def check_gamma(gamma) -> float:
+    """``gamma`` (a tone-curve exponent, see :func:`linearize`) as a float, or ValueError."""
+    lo, hi = config.GAMMA_RANGE
+    try:
+        value = float(gamma)
+    except (TypeError, ValueError):
+        value = float("nan")
+    if isinstance(gamma, bool) or not lo <= value <= hi:
+        raise ValueError(f"gamma must be a number in [{lo:g}, {hi:g}] (1: linear data, "
+                         f"2.2: a typical 8-bit scan or photo), got {gamma!r}.")
+    return value
+
+
+def tone_full_scale(img: np.ndarray) -> float:
+    """The level a tone curve maps to itself at full scale: the type's largest level for
+    integer images, the image's largest for float ones (see :func:`linearize`)."""
+    if np.issubdtype(img.dtype, np.integer):
+        return float(np.iinfo(img.dtype).max)
+    return float(np.max(img)) if img.size else 1.0
+
+
+def linearize(levels: np.ndarray, gamma: float, full: float) -> np.ndarray:
+    """Undo a tone curve: stored level ∝ (linear intensity)^(1/gamma) → linear intensity.
+
+    Parameters
+    ----------
+    levels : ndarray, any shape
+        Stored grey levels, 0 = black (an image, or levels measured on one).
+    gamma : float
+        The encoding's exponent: 1 for linear data (returned unchanged), about
+        2.2 for sRGB-like 8-bit output.
+    full : float
+        The full-scale level (:func:`tone_full_scale` of the image).
+
+    Returns
+    -------
+    ndarray, the shape of ``levels``
+        ``full · (levels / full) ** gamma`` (float32 for images, float64 for
+        other arrays; negative levels clip to 0): linear in the light the
+        sensor received, on the same 0-``full`` range.
+    """
+    gamma = check_gamma(gamma)
+    if gamma == 1.0 or not full > 0:
+        return levels
+    arr = np.asarray(levels)
+    if arr.dtype in (np.uint8, np.uint16):
+        lut = full * (np.arange(int(full) + 1, dtype=np.float64) / full) ** gamma
+        return lut.astype(np.float32)[arr]
+    dtype = np.float32 if arr.dtype == np.float32 else np.float64
+    out = np.clip(arr, 0.0, None).astype(dtype) / dtype(full)
+    np.power(out, dtype(gamma), out=out)
+    out *= dtype(full)
+    return out

@@ -38,7 +38,8 @@ rim profile (``rim_profile``: flat dark ring, ramp, bright bevel, none; and
 brushed, plain), the per-disk reflectivity spread (``face_sd``), specular
 highlights (``specular``), scratches on the glass that cross disks
 (``scratches``), dust, lamp falloff (``vignetting``, ``scan_drift``), blur
-(``blur_mm``), noise, ``jpeg_quality``, ``bit_depth`` and ``polarity``.
+(``blur_mm``), noise, ``jpeg_quality``, ``bit_depth``, ``polarity`` and the
+tone curve of the stored levels (``gamma``).
 
 The truth is the geometric circle of every disk that meets the image (the
 OUTER edge of the chamfer ring); the blur, chamfer and lamp asymmetry make
@@ -57,6 +58,7 @@ import pandas as pd
 
 from imaging import config
 from imaging._render_kernel import paint_blobs, paint_disks, paint_polyline
+from imaging.scanfile import check_gamma
 from imaging.units import check_dpi
 from imaging.units import px_per_mm as px_per_mm_at
 
@@ -116,6 +118,11 @@ class ScanStyle:
     jpeg_quality: int | None = None
     #: 8 (uint8) or 16 (uint16, grey levels x 257)
     bit_depth: int = 8
+    #: tone curve of the stored levels, level ∝ (linear)^(1/gamma) over the
+    #: 0-255 range: 1 linear (a raw scan), 2.2 the sRGB-like encoding of most
+    #: 8-bit scanner drivers and cameras (applied to the noisy signal, before
+    #: rounding, as a scanner's firmware does)
+    gamma: float = 1.0
 
 
 def render_scan(
@@ -179,6 +186,7 @@ def render_scan(
                          f"{style.texture_kind!r}.")
     if style.bit_depth not in (8, 16):
         raise ValueError(f"style.bit_depth must be 8 or 16, got {style.bit_depth!r}.")
+    check_gamma(style.gamma)
     if style.jpeg_quality is not None and not (
         isinstance(style.jpeg_quality, int) and 1 <= style.jpeg_quality <= 100
         and style.bit_depth == 8
@@ -313,6 +321,11 @@ def render_scan(
     noise_sd *= rng.standard_normal((rows, cols), dtype=f32)
     grey += noise_sd
     del noise_sd
+    if style.gamma != 1.0:
+        np.clip(grey, 0.0, 255.0, out=grey)
+        grey /= f32(255.0)
+        np.power(grey, f32(1.0 / style.gamma), out=grey)
+        grey *= f32(255.0)
     if style.bit_depth == 16:
         image = np.clip(np.rint(grey * 257.0), 0, 65535).astype(np.uint16)
     else:

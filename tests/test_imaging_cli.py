@@ -123,6 +123,8 @@ def test_too_small_image_fails_that_file(tmp_path, capsys):
         ["--diameter-mm", "four"],
         ["--region", "1,2,3"],
         ["--polarity", "sideways"],
+        ["--gamma", "0"],
+        ["--gamma", "srgb"],
     ],
 )
 def test_usage_errors_exit_2(scans, args, capsys):
@@ -220,6 +222,9 @@ def test_a_rerun_skips_the_scans_that_are_up_to_date_and_only_those(scans, tmp_p
     assert not redone([str(a), *opts])
     assert redone([str(a), *opts, "--redo"])  # asked for
     assert redone([str(a), *opts, "--polarity", "dark"])  # another option
+    assert redone([str(a), *opts, "--polarity", "dark", "--gamma", "2.2"])
+    meta = json.loads((out / "dark_5mm_600dpi.json").read_text())
+    assert meta["input"]["options"]["gamma"] == 2.2 and meta["detector"]["gamma"] == 2.2
     img = cv2.imread(str(a), cv2.IMREAD_UNCHANGED)
     cv2.imwrite(str(a), np.flipud(img))  # another image under the same name
     assert redone([str(a), "--dpi", "600", "--polarity", "dark", "--out", str(out)])

@@ -18,6 +18,7 @@ from compare.regions import default_scan_region, parse_region, scan_packing_frac
 from imaging import config
 from imaging.dense_packing import dense_packing
 from imaging.detect import detect_disks, estimate_diameter, locate_file, read_scan
+from imaging.scanfile import check_gamma, linearize, tone_full_scale
 from imaging.synthetic import ScanStyle, render_scan
 from imaging.truth_match import score_detection
 
@@ -161,6 +162,41 @@ def test_outline_at_2400_dpi():
     m = match(det, truth)
     assert m["recall"] == 1.0 and m["false"] == 0, m
     assert abs(m["dr"].mean()) <= 0.2, m["dr"].mean()
+
+
+def test_linearize_inverts_a_tone_curve():
+    """Levels stored as 255 (linear / 255)^(1/2.2), as in imaging.synthetic: linearize undoes it."""
+    lin = np.linspace(0.0, 255.0, 1001)
+    enc = 255.0 * (lin / 255.0) ** (1 / 2.2)
+    assert np.allclose(linearize(enc, 2.2, 255.0), lin, atol=1e-9)
+    lut = linearize(np.arange(256, dtype=np.uint8), 2.2, tone_full_scale(np.zeros(1, np.uint8)))
+    assert lut.dtype == np.float32 and lut[0] == 0 and lut[255] == 255 and np.all(np.diff(lut) > 0)
+    assert linearize(enc, 1.0, 255.0) is enc
+    for bad in (0, 10, True, "srgb", float("nan"), None):
+        with pytest.raises(ValueError, match="gamma must be a number"):
+            check_gamma(bad)
+
+
+def test_outline_of_a_gamma_encoded_scan():
+    """Blur is linear in intensity: a 2.2-encoded scan fits only once linearized.
+
+    Unchamfered disks, levels stored as (linear)^(1/2.2): read as linear, the
+    encoded edge's bright foot outside the disk reads as a rim segment
+    (radii ~0.7-1.3 px too large); with ``gamma=2.2`` the radii are right. The
+    disks are found on the stored levels either way, the same ones (here the
+    encoding's brighter gaps between touching disks hide 2 of them from the
+    first pass: recall 0.96, 1.0 on the linear scan).
+    """
+    pk = dense_packing(34.0, 34.0, 4.0, 0.82, seed=28)
+    style = ScanStyle(rim_profile="none", gamma=2.2)
+    img, truth = render_scan(pk, (720, 720), dpi=600, origin_mm=(2.0, 2.0), seed=12, style=style)
+    raw = match(detect_disks(img, 600, 4.0), truth)
+    told_det = detect_disks(img, 600, 4.0, gamma=2.2)
+    told = match(told_det, truth)
+    assert raw["recall"] == told["recall"] >= 0.95 and told["false"] == raw["false"] == 0
+    assert raw["dr"].mean() > 0.5, raw["dr"].mean()
+    assert abs(told["dr"].mean()) <= 0.1, told["dr"].mean()
+    assert told_det.attrs["params"]["gamma"] == 2.2
 
 
 def _darkened_disk(factor):
