@@ -123,6 +123,11 @@ RIM_INSIDE_ROUNDS = 3  # (see above)
 # −0.04 px at 0.12, −0.11 at 0.17, −0.12 at 0.2; measured)
 RIM_MAX_WIDTH_R = 0.17
 RIM_MAX_WIDTH_MIN_PX = 3.0  # ... but at least this (low dpi)
+# ... and, on a scan (a scale known), at least this many mm: chamfers are machined
+# in mm whatever the disk size (issue 13: 0-0.3 mm); at 0.17 r a 2 mm disk's
+# 0.2 mm ring was cut short and its radius came out 0.45 px small at 600 dpi
+# (ρ -0.029; with the neighbour cut a wider window no longer loses the rays; ours)
+RIM_MAX_WIDTH_MM = 0.33  # 0.3 mm + 10 %; below 0.17 r for 4 mm disks
 RIM_TAIL_PX = 4.0  # profile continues this far beyond the widest ring (ours, ~3 σ)
 RIM_TAIL_FRACTION = 0.015  # a ray's tail must be within this x contrast of the background (ours)
 # a neighbour's light reaches this many blur σ beyond its silhouette (Gaussian
@@ -132,12 +137,13 @@ RIM_NEIGHBOUR_SIGMAS = 3.0
 RIM_CUT_KEEP = 0.5
 # ... and its own edge must have fallen below OUTSIDE_DARK_FRACTION of the
 # contrast within RIM_FALL_PX of the steepest point, and not rise to it again
-# (no touching neighbour). The distance is doubled, up to RIM_FALL_ROUNDS - 1
-# times, until the rim sample has profiles: a wide blur keeps the disk's own
-# edge bright farther out (a fixed 1.5 px rejected every ray of a 1200-dpi
-# scan, σ = 2.4 px, and left its radii 7 px short; ours)
-RIM_FALL_PX = 1.5
-RIM_FALL_ROUNDS = 3  # 1.5, 3, 6 px (6 px: σ up to ~5 px)
+# (no touching neighbour). The distance is doubled until the rim sample has
+# profiles, up to RIM_FALL_MAX_SIGMAS x the largest blur σ searched (6 px at
+# 600 dpi; 21 px at 3600 dpi): a wide blur keeps the disk's own edge bright
+# farther out (a fixed 1.5 px rejected every ray of a 1200-dpi scan, σ = 2.4
+# px, and left its radii 7 px short; 6 px every ray at 3600 dpi; ours)
+RIM_FALL_PX = 1.5  # (see above)
+RIM_FALL_MAX_SIGMAS = 1.5  # (see above)
 RIM_MIN_RAYS = 8  # fewer clean rays: the disk takes the scan's median rim offset (ours)
 RIM_SIGMA_RANGE_PX = (0.3, 4.0)  # blur σ allowed in the free fit (px; ours, wide: issue 13 ≤ 3)
 # ... up to this many mm at the scan's scale when that is more: a flatbed's optics

@@ -591,13 +591,14 @@ def _refine_chunk(img, sign, c, band, n_rays, step):
     )
 
 
-def _refine_two_pass(img, sign, circles, radius, sg_max=config.RIM_SIGMA_RANGE_PX[1],
-                     tone=(1.0, 1.0)):
+def _refine_two_pass(img, sign, circles, radius, px_per_mm=None, tone=(1.0, 1.0)):
     """Coarse pass (few rays, wide band) then fine pass (many rays, narrow band), outer edge.
 
     ``radius``: expected radius (px), scalar or one per circle. Returns the
     kernel output (N, 9) and the image's blur σ (px) measured on the rims
-    (None when too few disks had a clean rim), searched up to ``sg_max`` px.
+    (None when too few disks had a clean rim). ``px_per_mm``: the scan's
+    scale (None for a photo without one), which bounds the blur and the rim
+    width searched in mm as well as in px.
     ``tone`` = (gamma, full scale): the outline is fitted on the image
     linearized by :func:`imaging.scanfile.linearize`.
     """
@@ -613,16 +614,16 @@ def _refine_two_pass(img, sign, circles, radius, sg_max=config.RIM_SIGMA_RANGE_P
     band = np.where(ok, config.FINE_BAND_PX, wide)
     fine = _refine(img, sign, start, band, config.N_RAYS)
     if tone[0] == 1.0:
-        return _outer_edge(img, sign, fine, radius, sg_max)
+        return _outer_edge(img, sign, fine, radius, px_per_mm)
     lin = fine.copy()  # the face and background levels in the same linear units
     for col in (6, 7):
         lin[:, col] = sign * linearize(sign * fine[:, col], *tone)
-    out, sigma = _outer_edge(linearize(img, *tone), sign, lin, radius, sg_max)
+    out, sigma = _outer_edge(linearize(img, *tone), sign, lin, radius, px_per_mm)
     out[:, 6:8] = fine[:, 6:8]  # scoring compares the stored levels
     return out, sigma
 
 
-def _outer_edge(img, sign, res, radius, sg_max=config.RIM_SIGMA_RANGE_PX[1]):
+def _outer_edge(img, sign, res, radius, px_per_mm=None):
     """Move each refined radius from the steepest edge to the disk's outer silhouette (px).
 
     :func:`imaging._refine_kernel.measure_rims` fits the rim per disk with the
@@ -636,6 +637,10 @@ def _outer_edge(img, sign, res, radius, sg_max=config.RIM_SIGMA_RANGE_PX[1]):
     if not ok.any():
         return res, None
     w_max = max(config.RIM_MAX_WIDTH_MIN_PX, config.RIM_MAX_WIDTH_R * float(np.median(radius)))
+    sg_max = config.RIM_SIGMA_RANGE_PX[1]
+    if px_per_mm is not None:  # a scan: the chamfer and the optics' blur are bounded in mm
+        w_max = max(w_max, config.RIM_MAX_WIDTH_MM * px_per_mm)
+        sg_max = max(sg_max, config.RIM_SIGMA_MAX_MM * px_per_mm)
     sg_range = (config.RIM_SIGMA_RANGE_PX[0], float(sg_max))
 
     def run(sel, sg_lo, sg_hi, mode, inside, nb=None):
@@ -684,8 +689,11 @@ def _outer_edge(img, sign, res, radius, sg_max=config.RIM_SIGMA_RANGE_PX[1]):
     # fall_px of its steepest point: RIM_FALL_PX, doubled until the sample has
     # profiles (a wide blur keeps the disk's own edge bright farther out)
     choice = None
-    for k in range(config.RIM_FALL_ROUNDS):
+    fall_most = config.RIM_FALL_MAX_SIGMAS * sg_range[1]
+    for k in range(64):
         fall_px = config.RIM_FALL_PX * 2.0**k  # read by run()
+        if fall_px > fall_most:
+            break
         choice = _rim_family_and_blur(lambda *a: run(sample, *a, inside), sg_range)
         if choice is not None:
             break
@@ -825,16 +833,11 @@ def _run_chunks(fn, n):
         return np.concatenate(list(pool.map(fn, slices)))
 
 
-def _blur_limit_px(sizes) -> float:
-    """Largest blur σ (px) the rim fits search: RIM_SIGMA_RANGE_PX's end, or
-    RIM_SIGMA_MAX_MM at the scan's scale when that is more (a scanner's blur is
-    bounded in mm, so its px grow with the dpi; a photo without a scale keeps
-    the px bound)."""
-    sg_max = config.RIM_SIGMA_RANGE_PX[1]
-    if sizes.unit == "mm":
-        px_per_mm = sizes.diameters_px[0] / sizes.values[0]
-        sg_max = max(sg_max, config.RIM_SIGMA_MAX_MM * px_per_mm)
-    return float(sg_max)
+def _scan_scale(sizes) -> float | None:
+    """px per mm when the sizes were given in mm (a scan), else None (a photo in px)."""
+    if sizes.unit != "mm":
+        return None
+    return float(sizes.diameters_px[0] / sizes.values[0])
 
 
 def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1.0):
@@ -848,9 +851,9 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     n0 = len(circles)
     floor = config.MIN_CONTRAST_FRACTION * _range(img)
     r_exp = expected_radius(circles[:, 2], sizes)
-    sg_max = _blur_limit_px(sizes)
+    scale = _scan_scale(sizes)
     tone = (gamma, tone_full_scale(img))
-    res, sigma = (_refine_two_pass(img, sign, circles, r_exp, sg_max, tone) if n0
+    res, sigma = (_refine_two_pass(img, sign, circles, r_exp, scale, tone) if n0
                   else (np.zeros((0, 9)), None))
     ref = population_reference(res, sizes)
     score, good = score_candidates(res, circles, r_exp, sizes, ref, floor)
@@ -861,7 +864,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     holes = np.zeros((0, 3))
     if len(extra):
         r_exp2 = expected_radius(extra[:, 2], sizes)
-        res2, _ = _refine_two_pass(img, sign, extra, r_exp2, sg_max, tone)
+        res2, _ = _refine_two_pass(img, sign, extra, r_exp2, scale, tone)
         score2, good2 = score_candidates(res2, extra, r_exp2, sizes, ref, floor)
         res = np.concatenate([res, res2])
         score = np.concatenate([score, score2])
@@ -879,7 +882,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
         )
         if len(extra):
             r_exp3 = expected_radius(extra[:, 2], sizes)
-            res3, _ = _refine_two_pass(img, sign, extra, r_exp3, sg_max, tone)
+            res3, _ = _refine_two_pass(img, sign, extra, r_exp3, scale, tone)
             score3, good3 = score_candidates(
                 res3, extra, r_exp3, sizes, ref, floor, judge_contrast=False
             )

@@ -199,6 +199,38 @@ def test_outline_of_a_gamma_encoded_scan():
     assert told_det.attrs["params"]["gamma"] == 2.2
 
 
+def test_outline_at_3600_dpi():
+    """At 3600 dpi (blur 0.05 mm = 7 px) the disk's own edge is bright for ~10 px beyond
+    its steepest point: the ray test's distance grows with the blur searched.
+
+    Capped at 6 px, no ray passed, σ was not measured and the radii stayed at
+    the face edge, 21 px inside; now σ is the optics' (7.1 px, within 15 %)
+    and the mean radius within 1 px (0.007 mm, 0.35 % of r).
+    """
+    pk = dense_packing(20.0, 20.0, 4.0, 0.82, seed=31)
+    img, truth = render_scan(pk, (2400, 2400), dpi=3600, origin_mm=(0.5, 0.5), seed=15)
+    det = detect_disks(img, 3600, 4.0)
+    m = match(det, truth)
+    assert m["recall"] == 1.0 and m["false"] == 0, m
+    sigma = det.attrs["params"]["blur_sigma_px"]
+    assert sigma is not None and abs(sigma / (0.05 * 3600 / 25.4) - 1) <= 0.15, sigma
+    assert abs(m["dr"].mean()) <= 1.0, m["dr"].mean()
+
+
+def test_outline_of_small_disks():
+    """2 mm disks at 600 dpi: the 0.1-0.2 mm chamfer is 0.1-0.2 r, searched up to 0.33 mm.
+
+    A rim window of 0.17 r (4 px) cut the wider rings short: radii 0.45 px small
+    (ρ -0.029). Now within 0.15 px.
+    """
+    pk = dense_packing(30.0, 30.0, 2.0, 0.82, seed=30)
+    img, truth = render_scan(pk, (660, 660), dpi=600, origin_mm=(1.0, 1.0), seed=14)
+    det = detect_disks(img, 600, 2.0)
+    m = match(det, truth)
+    assert m["recall"] == 1.0 and m["false"] == 0, m
+    assert abs(m["dr"].mean()) <= 0.15, m["dr"].mean()
+
+
 def _darkened_disk(factor):
     """A default-look scan with its most central disk's contrast x ``factor`` and a scratch
     across it; returns (image, truth, that disk's truth row)."""
