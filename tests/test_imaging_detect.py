@@ -231,6 +231,22 @@ def test_outline_of_small_disks():
     assert abs(m["dr"].mean()) <= 0.15, m["dr"].mean()
 
 
+def test_second_pass_in_a_blurred_unchamfered_packing():
+    """Unchamfered disks blurred by 0.12 mm (2.8 px): the first pass misses ~13 % of them.
+
+    The second pass looks for disk material above the background; taken as the
+    median of what no accepted disk covers, that "background" was mostly missed
+    disks (the blur fills the thin gaps), lay above the faces, and left them
+    missed (recall 0.87). Bounded by the gap level measured beside the accepted
+    disks, every disk is found, and nothing else.
+    """
+    pk = dense_packing(36.0, 36.0, 4.0, 0.82, seed=32)
+    style = ScanStyle(rim_profile="none", blur_mm=0.12)
+    img, truth = render_scan(pk, (800, 800), dpi=600, origin_mm=(1.0, 1.0), seed=32, style=style)
+    m = match(detect_disks(img, 600, 4.0), truth)
+    assert m["recall"] == 1.0 and m["false"] == 0, m
+
+
 def _darkened_disk(factor):
     """A default-look scan with its most central disk's contrast x ``factor`` and a scratch
     across it; returns (image, truth, that disk's truth row)."""
