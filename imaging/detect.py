@@ -106,8 +106,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 import pandas as pd
+from scipy import ndimage
 from scipy.spatial import cKDTree
-from skimage.feature import peak_local_max
 
 from compare.config import MM_PER_INCH
 from compare.detection_table import DETECTION_COLUMNS
@@ -985,19 +985,22 @@ def _material_candidates(shape, small, sign, accepted, sizes, face, gap):
     On the Hough-scale image ``small`` (halved again when the disks stay at
     least ``MATERIAL_RADIUS_PX`` in radius), the accepted circles (grown by
     2 px of the Hough image) are erased; the background is the median of what
-    remains (the gaps, and any missed disks, a minority) or the accepted disks'
-    median level just outside their rims, ``gap``, when that is lower (in a
-    dense, blurred packing the gaps are thin and missed disks can fill most of
+    remains (the gaps, and any missed disks, a minority), and also the accepted
+    disks' median level just outside their rims, ``gap``, when that is lower (in
+    a dense, blurred packing the gaps are thin and missed disks can fill most of
     what remains: 29 of 144 unchamfered disks at blur 0.12 mm put that median
-    above the faces, and 4 disks stayed missed). Disk material is what lies above it by
+    above the faces, and 4 disks stayed missed; with the gap level alone, blurred
+    gaps count as material and merge a missed disk with its neighbours' regions).
+    Disk material is what lies above it by
     ``MATERIAL_LEVEL`` of the accepted disks' contrast (their median face
     level ``face``, grey levels in units of ``sign * image``, minus the
     background): a face several times darker than its peers still counts,
     the gaps do not. Thin dark lines across a face (scratches) are closed,
-    and every local maximum of the distance transform at least ``MATERIAL_FIT_R``
-    x the smallest expected radius deep (and a smallest radius from a deeper
-    one) is a candidate centre, with the radius of a disk that deep (px of
-    the full image, within the sizes).
+    and the deepest point of every region of the distance transform at least
+    ``MATERIAL_FIT_R`` x the smallest expected radius deep is a candidate
+    centre, with the radius of a disk that deep (px of the full image, within
+    the sizes). Done with the median background and, when lower, with ``gap``;
+    the second's candidates add to the first's.
     """
     # a disk ≥ MATERIAL_FIT_R r deep needs no more than ~12 px of radius: halve
     # the Hough-scale image once more (its pixel averaging also smooths the noise)
@@ -1015,21 +1018,32 @@ def _material_candidates(shape, small, sign, accepted, sizes, face, gap):
         cv2.circle(free, c, round((r / sx + grow) * 16), 0, -1, cv2.LINE_8, 4)
     if not free.any():
         return np.zeros((0, 3))
-    bg = min(float(np.median(u[free > 0][:: config.MATERIAL_BG_STRIDE])), gap)
-    fg = ((u > bg + config.MATERIAL_LEVEL * (face - bg)) & (free > 0)).astype(np.uint8) * 255
+    median = float(np.median(u[free > 0][:: config.MATERIAL_BG_STRIDE]))
     k = 2 * config.MATERIAL_CLOSE_PX + 1
-    fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
-    fg[:, [0, -1]] = 0  # the border is no disk material (a cut disk fits no whole disk)
-    fg[[0, -1], :] = 0
-    dt = cv2.distanceTransform(fg, cv2.DIST_L2, 5)
-    # a candidate at every maximum of the depth at least one smallest radius from
-    # a deeper one: a cluster of missed touching disks is one deep region (blur
-    # fills their gaps), each of its disks a maximum
-    pos = peak_local_max(dt, min_distance=max(1, int(sizes.r_lo / sx)),
-                         threshold_abs=config.MATERIAL_FIT_R * sizes.r_lo / sx,
-                         exclude_border=False).astype(float)
-    if not len(pos):
+    close = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+    found = []
+    for bg in dict.fromkeys((median, min(median, gap))):  # the median, then the gap level
+        fg = ((u > bg + config.MATERIAL_LEVEL * (face - bg)) & (free > 0)).astype(np.uint8) * 255
+        fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, close)
+        fg[:, [0, -1]] = 0  # the border is no disk material (a cut disk fits no whole disk)
+        fg[[0, -1], :] = 0
+        dt = cv2.distanceTransform(fg, cv2.DIST_L2, 5)
+        deep = (dt >= config.MATERIAL_FIT_R * sizes.r_lo / sx).astype(np.uint8)
+        n, lab = cv2.connectedComponents(deep, connectivity=8)
+        if n <= 1:
+            continue
+        # one candidate per deep region, at its deepest point
+        pos = np.array(ndimage.maximum_position(dt, lab, index=np.arange(1, n)), dtype=float)
+        r_full = np.clip(dt[pos[:, 0].astype(int), pos[:, 1].astype(int)] * sx
+                         / config.MATERIAL_FIT_R, sizes.r_lo, sizes.r_hi)
+        found.append(np.column_stack([(pos[:, 1] + 0.5) * sx - 0.5,
+                                      (pos[:, 0] + 0.5) * sy - 0.5, r_full]))
+    if not found:
         return np.zeros((0, 3))
-    r_full = np.clip(dt[pos[:, 0].astype(int), pos[:, 1].astype(int)] * sx / config.MATERIAL_FIT_R,
-                     sizes.r_lo, sizes.r_hi)
-    return np.column_stack([(pos[:, 1] + 0.5) * sx - 0.5, (pos[:, 0] + 0.5) * sy - 0.5, r_full])
+    cand = found[0]
+    for more in found[1:]:  # the gap level's candidates that the median's do not repeat
+        if len(cand):
+            d, _ = cKDTree(cand[:, :2]).query(more[:, :2])
+            more = more[d > config.DUPLICATE_DIST_R * sizes.r_lo]
+        cand = np.concatenate([cand, more])
+    return cand
