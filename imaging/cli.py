@@ -50,7 +50,7 @@ from compare.command_line import (
     tally_line,
 )
 from compare.detection_table import detection_paths
-from compare.provenance import package_version
+from compare.provenance import code_fingerprint, package_version
 from compare.regions import PolygonRegion, parse_region, read_polygon_csv
 from imaging import config
 from imaging.detect import read_scan
@@ -166,7 +166,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--redo",
         action="store_true",
         help="detect every scan again, also those whose outputs in --out are up to date "
-        "(same file, options and version; skipped by default, so a rerun resumes a batch)",
+        "(same file, options, version and code; skipped by default, so a rerun resumes a "
+        "batch)",
     )
     add_common_options(p, out_default=DEFAULT_OUT,
                        out_help="output directory of the tables, sidecars and overlays")
@@ -258,7 +259,8 @@ def _detect(cmd, args, argv, files, stems, out) -> int:
         cmd.on_interrupt = (f"{done} scan(s) finished and written to {out}, each with all "
                             "three files; rerun the same command to continue with the others")
         try:
-            wanted = {"sha256": _sha256(path), "options": options}
+            wanted = {"sha256": _sha256(path), "options": options,
+                      "code": code_fingerprint(("imaging", "compare"))}
             if not args.redo and _up_to_date(out, stem, wanted):
                 skipped += 1
                 done += 1

@@ -16,6 +16,7 @@ import pandas as pd
 import pytest
 
 from compare.detection_table import DETECTION_COLUMNS, read_detection
+from compare.provenance import code_fingerprint
 from imaging import cli
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "scans"
@@ -213,6 +214,7 @@ def test_a_rerun_skips_the_scans_that_are_up_to_date_and_only_those(scans, tmp_p
             if n in first} == first  # the finished scan's files were not rewritten
     meta = json.loads((out / "wall_6mm_600dpi.json").read_text())
     assert meta["input"]["options"]["dpi"] == 600 and len(meta["input"]["sha256"]) == 64
+    assert meta["input"]["code"] == code_fingerprint(("imaging", "compare"))
 
     def redone(args):
         capsys.readouterr()
@@ -221,6 +223,10 @@ def test_a_rerun_skips_the_scans_that_are_up_to_date_and_only_those(scans, tmp_p
 
     assert not redone([str(a), *opts])
     assert redone([str(a), *opts, "--redo"])  # asked for
+    stale = json.loads((out / "dark_5mm_600dpi.json").read_text())
+    stale["input"]["code"] = "0" * 16  # written by other code under the same version
+    (out / "dark_5mm_600dpi.json").write_text(json.dumps(stale))
+    assert redone([str(a), *opts])
     assert redone([str(a), *opts, "--polarity", "dark"])  # another option
     assert redone([str(a), *opts, "--polarity", "dark", "--gamma", "2.2"])
     meta = json.loads((out / "dark_5mm_600dpi.json").read_text())
