@@ -162,8 +162,12 @@ RIM_MIN_STEP_FRACTION = 0.04
 # gradually) rather than a flat segment (a ring, a bevel, none) when the ramp's
 # least total residual over the σ grid, summed over the sample disks, is below
 # this x the flat one's: the flat family is kept unless the ramp fits clearly
-# better (ours; the two are nearly degenerate under blur, see spec §9.1)
-RIM_RAMP_GAIN = 0.95
+# better (ours; the two are nearly degenerate under blur, see spec §9.1). On
+# profiles cut at the neighbours' light (detect step 2, which decides) a blurred
+# step without a rim gives 0.94-0.98 and a 0.1-0.2 mm ramp 0.80-0.85 (1500 and
+# 3000 px scans, measured); at 0.95 an unchamfered 3000 px scan took the ramp
+# and its radii came out 0.38 px large
+RIM_RAMP_GAIN = 0.9
 RIM_MIN_DISKS = 5  # fewer sample disks with a profile: the scan's σ is not measured (ours)
 RIM_ITERATIONS = 12  # Levenberg–Marquardt iterations per start (ours; converges in ~5-10)
 
