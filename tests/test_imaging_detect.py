@@ -247,6 +247,21 @@ def test_second_pass_in_a_blurred_unchamfered_packing():
     assert m["recall"] == 1.0 and m["false"] == 0, m
 
 
+def test_unchamfered_disks_keep_the_flat_family():
+    """Disks without a chamfer: a blurred step, which a very short ramp fits about as well.
+
+    On profiles cut at the neighbours' light a short ramp fitted this scan's
+    step 6 % better than a step; taken for a rounded edge, its end put the
+    radii 0.38 px out (ρ +0.013). The ramp must win by 10 %: within 0.1 px.
+    """
+    pk = dense_packing(130.0, 130.0, 4.0, 0.82, seed=0)
+    img, truth = render_scan(pk, (3000, 3000), dpi=600, origin_mm=(2.0, 2.0), seed=0,
+                             style=ScanStyle(rim_profile="none"))
+    m = match(detect_disks(img, 600, 4.0), truth)
+    assert m["recall"] >= 0.999 and m["false"] == 0, m
+    assert abs(m["dr"].mean()) <= 0.1, m["dr"].mean()
+
+
 def _darkened_disk(factor):
     """A default-look scan with its most central disk's contrast x ``factor`` and a scratch
     across it; returns (image, truth, that disk's truth row)."""
