@@ -114,6 +114,20 @@ def test_outline_of_a_wide_chamfer(profile, tol_px):
     assert abs(m["dr"].mean()) <= tol_px, m["dr"].mean()
 
 
+def _scan_and_detect(side_mm, d_mm, packing_seed, side_px, dpi, seed, style=None, origin=0.5):
+    """Render a dense packing of ``d_mm`` disks on ``side_mm`` (or (side_mm, ρ); ρ 0.82
+    by default) at ``dpi``, the image ``side_px`` square from ``origin`` mm, and detect it.
+
+    Returns (detections, match against the truth).
+    """
+    side, phi = side_mm if isinstance(side_mm, tuple) else (side_mm, 0.82)
+    pk = dense_packing(side, side, d_mm, phi, seed=packing_seed)
+    img, truth = render_scan(pk, (side_px, side_px), dpi=dpi, origin_mm=(origin, origin),
+                             seed=seed, style=style)
+    det = detect_disks(img, dpi, d_mm)
+    return det, match(det, truth)
+
+
 def test_neighbours_light_does_not_widen_the_outline():
     """Blur σ = 2 px in a dense packing: rays beyond the rim stop before a neighbour's light.
 
@@ -123,11 +137,8 @@ def test_neighbours_light_does_not_widen_the_outline():
     the mean radius is within 0.2 px of the truth (-0.12 px; the looks
     benchmark, with twice the disks, gives -0.02 px at this blur).
     """
-    style = ScanStyle(blur_mm=2.0 * 25.4 / 600)
-    pk = dense_packing(46.0, 46.0, 4.0, 0.84, seed=25)
-    img, truth = render_scan(pk, (1000, 1000), dpi=600, origin_mm=(2.0, 2.0), seed=9, style=style)
-    det = detect_disks(img, 600, 4.0)
-    m = match(det, truth)
+    _, m = _scan_and_detect((46.0, 0.84), 4.0, 25, 1000, 600, 9,
+                            ScanStyle(blur_mm=2.0 * 25.4 / 600), origin=2.0)
     assert m["recall"] == 1.0 and m["false"] == 0, m
     assert abs(m["dr"].mean()) <= 0.2, m["dr"].mean()
 
@@ -141,10 +152,7 @@ def test_outline_at_1200_dpi():
     ρ was 0.11 low. The distance is now widened until the profiles are
     measured: the mean radius is within 0.1 px (0.002 mm) of the truth.
     """
-    pk = dense_packing(22.0, 22.0, 4.0, 0.82, seed=26)
-    img, truth = render_scan(pk, (1000, 1000), dpi=1200, origin_mm=(0.5, 0.5), seed=10)
-    det = detect_disks(img, 1200, 4.0)
-    m = match(det, truth)
+    _, m = _scan_and_detect(22.0, 4.0, 26, 1000, 1200, 10)
     assert m["recall"] == 1.0 and m["false"] == 0, m
     assert abs(m["dr"].mean()) <= 0.1, m["dr"].mean()
 
@@ -156,10 +164,7 @@ def test_outline_at_2400_dpi():
     ring and left the radii 1.6 px (0.017 mm) short; the mean radius is now
     within 0.2 px (0.002 mm).
     """
-    pk = dense_packing(17.0, 17.0, 4.0, 0.82, seed=27)
-    img, truth = render_scan(pk, (1500, 1500), dpi=2400, origin_mm=(0.5, 0.5), seed=11)
-    det = detect_disks(img, 2400, 4.0)
-    m = match(det, truth)
+    _, m = _scan_and_detect(17.0, 4.0, 27, 1500, 2400, 11)
     assert m["recall"] == 1.0 and m["false"] == 0, m
     assert abs(m["dr"].mean()) <= 0.2, m["dr"].mean()
 
@@ -207,10 +212,7 @@ def test_outline_at_3600_dpi():
     the face edge, 21 px inside; now σ is the optics' (7.1 px, within 15 %)
     and the mean radius within 1 px (0.007 mm, 0.35 % of r).
     """
-    pk = dense_packing(20.0, 20.0, 4.0, 0.82, seed=31)
-    img, truth = render_scan(pk, (2400, 2400), dpi=3600, origin_mm=(0.5, 0.5), seed=15)
-    det = detect_disks(img, 3600, 4.0)
-    m = match(det, truth)
+    det, m = _scan_and_detect(20.0, 4.0, 31, 2400, 3600, 15)
     assert m["recall"] == 1.0 and m["false"] == 0, m
     sigma = det.attrs["params"]["blur_sigma_px"]
     assert sigma is not None and abs(sigma / (0.05 * 3600 / 25.4) - 1) <= 0.15, sigma
@@ -223,10 +225,7 @@ def test_outline_of_small_disks():
     A rim window of 0.17 r (4 px) cut the wider rings short: radii 0.45 px small
     (ρ -0.029). Now within 0.15 px.
     """
-    pk = dense_packing(30.0, 30.0, 2.0, 0.82, seed=30)
-    img, truth = render_scan(pk, (660, 660), dpi=600, origin_mm=(1.0, 1.0), seed=14)
-    det = detect_disks(img, 600, 2.0)
-    m = match(det, truth)
+    _, m = _scan_and_detect(30.0, 2.0, 30, 660, 600, 14, origin=1.0)
     assert m["recall"] == 1.0 and m["false"] == 0, m
     assert abs(m["dr"].mean()) <= 0.15, m["dr"].mean()
 
@@ -240,10 +239,8 @@ def test_second_pass_in_a_blurred_unchamfered_packing():
     missed (recall 0.87). Bounded by the gap level measured beside the accepted
     disks, every disk is found, and nothing else.
     """
-    pk = dense_packing(36.0, 36.0, 4.0, 0.82, seed=32)
-    style = ScanStyle(rim_profile="none", blur_mm=0.12)
-    img, truth = render_scan(pk, (800, 800), dpi=600, origin_mm=(1.0, 1.0), seed=32, style=style)
-    m = match(detect_disks(img, 600, 4.0), truth)
+    _, m = _scan_and_detect(36.0, 4.0, 32, 800, 600, 32,
+                            ScanStyle(rim_profile="none", blur_mm=0.12), origin=1.0)
     assert m["recall"] == 1.0 and m["false"] == 0, m
 
 
@@ -254,10 +251,8 @@ def test_unchamfered_disks_keep_the_flat_family():
     step 6 % better than a step; taken for a rounded edge, its end put the
     radii 0.38 px out (ρ +0.013). The ramp must win by 10 %: within 0.1 px.
     """
-    pk = dense_packing(130.0, 130.0, 4.0, 0.82, seed=0)
-    img, truth = render_scan(pk, (3000, 3000), dpi=600, origin_mm=(2.0, 2.0), seed=0,
-                             style=ScanStyle(rim_profile="none"))
-    m = match(detect_disks(img, 600, 4.0), truth)
+    _, m = _scan_and_detect(130.0, 4.0, 0, 3000, 600, 0, ScanStyle(rim_profile="none"),
+                            origin=2.0)
     assert m["recall"] >= 0.999 and m["false"] == 0, m
     assert abs(m["dr"].mean()) <= 0.1, m["dr"].mean()
 
