@@ -168,6 +168,11 @@ RIM_MIN_STEP_FRACTION = 0.04
 # 3000 px scans, measured); at 0.95 an unchamfered 3000 px scan took the ramp
 # and its radii came out 0.38 px large
 RIM_RAMP_GAIN = 0.9
+# A family choice is clear when one family's total residual is below this x the
+# other's; then the profiles cut at the neighbours' light only measure σ again
+# (uncut: 1.7-39 for flat rings, bevels and plain edges, 0.04-0.16 for 0.3 mm
+# ramps; 0.58-1.04 for 0.1-0.2 mm ramps, which the cut profiles decide; ours)
+RIM_FAMILY_CLEAR = 0.5
 RIM_MIN_DISKS = 5  # fewer sample disks with a profile: the scan's σ is not measured (ours)
 RIM_ITERATIONS = 12  # Levenberg–Marquardt iterations per start (ours; converges in ~5-10)
 

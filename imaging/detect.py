@@ -699,7 +699,7 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None):
             break
     if choice is None:
         return res, None
-    mode, sigma = choice
+    mode, sigma, clear = choice
     for _ in range(config.RIM_INSIDE_ROUNDS - 1):
         wider = config.RIM_INSIDE_SIGMAS * sigma
         if wider <= inside:
@@ -707,7 +707,7 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None):
         again = _rim_family_and_blur(lambda *a, i=wider: run(sample, *a, i), sg_range)
         if again is None:
             break  # too few clean profiles that long: keep the narrower window's measure
-        inside, (mode, sigma) = wider, again
+        inside, (mode, sigma, clear) = wider, again
     # 2. the neighbours' light: each ray is used only up to where a
     #    neighbour's silhouette (its steepest edge + the sample's median
     #    offset) plus RIM_NEIGHBOUR_SIGMAS σ of blur begins, and the family
@@ -722,9 +722,12 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None):
         # cut profiles are used when most disks keep one (the blur is narrower
         # than the gaps); else the rays run into the neighbours' light regardless
         if (cut[:, 4] == 0).sum() >= config.RIM_CUT_KEEP * good.sum():
-            again = _rim_family_and_blur(lambda *a: run(sample, *a, inside, reach), sg_range)
+            # the family is chosen again unless the uncut profiles chose it
+            # clearly (then σ alone: the grid of both families is most of the time)
+            again = _rim_family_and_blur(lambda *a: run(sample, *a, inside, reach), sg_range,
+                                         mode if clear else None)
             if again is not None:
-                mode, sigma = again
+                mode, sigma, clear = again
                 nb = res[:, 2] + delta + config.RIM_NEIGHBOUR_SIGMAS * sigma
     # 3. every disk with that σ and that rim family
     rim = _run_chunks(lambda sl: run(sl, sigma, sigma, mode, inside, nb), len(res))
@@ -771,7 +774,7 @@ def _neighbour_lists(res, ok, sel_idx, reach, window):
     return np.cumsum(ptr), j[order].astype(np.int64), reach
 
 
-def _rim_family_and_blur(fit, sg_range):
+def _rim_family_and_blur(fit, sg_range, family=None):
     """The image's rim family and blur σ (px) from fits to a sample of disks; None if too few.
 
     ``fit(sg_lo, sg_hi, mode)`` runs :func:`imaging._refine_kernel.measure_rims`
@@ -785,8 +788,17 @@ def _rim_family_and_blur(fit, sg_range):
     describe a disk's profile at some σ is at least as bad there as its worst
     description (a wide ramp fails as a flat ring at nearly every σ: it is a
     ramp). σ is then the median of free fits of that family (the profile's
-    minimum is shallow where the rim is narrower than ~2σ).
+    minimum is shallow where the rim is narrower than ~2σ). Returns (family,
+    σ, clear): ``clear`` when one family's total residual is below
+    RIM_FAMILY_CLEAR x the other's. With ``family`` given, only σ is measured,
+    for that family (None when fewer than RIM_MIN_DISKS fits converge).
     """
+    if family is not None:
+        free = fit(*sg_range, family)
+        good = free[:, 4] == 0
+        if good.sum() < config.RIM_MIN_DISKS:
+            return None
+        return family, float(np.median(free[good, 2])), True
     grid = np.geomspace(*sg_range, config.RIM_SIGMA_GRID)
     jobs = [(mode, sg) for mode in (RIM_FLAT, RIM_RAMP) for sg in grid]
     with ThreadPoolExecutor(_N_THREADS) as pool:  # the kernel releases the GIL
@@ -807,7 +819,9 @@ def _rim_family_and_blur(fit, sg_range):
     free = fit(*sg_range, mode)
     good = free[:, 4] == 0
     sigma = float(np.median(free[good, 2])) if good.any() else float(np.exp(best[mode][0]))
-    return mode, sigma
+    ratio = best[RIM_RAMP][1] / max(best[RIM_FLAT][1], 1e-300)
+    clear = not config.RIM_FAMILY_CLEAR < ratio < 1.0 / config.RIM_FAMILY_CLEAR
+    return mode, sigma, clear
 
 
 def _parabola_min(x, y, i):
