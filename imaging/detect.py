@@ -710,8 +710,9 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None):
         inside, (mode, sigma, clear) = wider, again
     # 2. the neighbours' light: each ray is used only up to where a
     #    neighbour's silhouette (its steepest edge + the sample's median
-    #    offset) plus RIM_NEIGHBOUR_SIGMAS σ of blur begins, and the family
-    #    and σ are measured again on profiles so cut
+    #    offset) plus RIM_NEIGHBOUR_SIGMAS σ of blur begins, and σ (the
+    #    family too, unless the uncut choice was clear) is measured again on
+    #    profiles so cut
     nb = None
     first = run(sample, sigma, sigma, mode, inside)
     good = first[:, 4] == 0
