@@ -679,6 +679,7 @@ def measure_rims(
         contrast = face[k] - bg
         if contrast <= 0.0:
             continue
+        dark = bg + dark_frac * contrast
         n_u = 0
         for q in range(m):
             mean[q] = 0.0
@@ -691,7 +692,6 @@ def measure_rims(
             # the disk's own edge falls to the dark level within fall_px; a
             # profile that stays bright longer or rises to it again runs into a
             # touching neighbour
-            dark = bg + dark_frac * contrast
             q_fall = q0
             while q_fall < stop[j] and prof[j, q_fall] > dark:
                 q_fall += 1

@@ -165,7 +165,7 @@ class DetectorParams:
     sizes_px: tuple  # the same in px
     radius_px: float
     polarity: str  # "bright" or "dark" disks
-    gamma: float  # tone-curve exponent undone before detection (1: linear data)
+    gamma: float  # tone-curve exponent undone for the outline fit (1: linear data)
     hough_scale: float
     hough_min_radius: int
     hough_max_radius: int
@@ -591,7 +591,7 @@ def _refine_chunk(img, sign, c, band, n_rays, step):
     )
 
 
-def _refine_two_pass(img, sign, circles, radius, px_per_mm=None, tone=(1.0, 1.0)):
+def _refine_two_pass(img, sign, circles, radius, px_per_mm=None, tone=(1.0, 1.0, None)):
     """Coarse pass (few rays, wide band) then fine pass (many rays, narrow band), outer edge.
 
     ``radius``: expected radius (px), scalar or one per circle. Returns the
@@ -599,8 +599,9 @@ def _refine_two_pass(img, sign, circles, radius, px_per_mm=None, tone=(1.0, 1.0)
     (None when too few disks had a clean rim). ``px_per_mm``: the scan's
     scale (None for a photo without one), which bounds the blur and the rim
     width searched in mm as well as in px.
-    ``tone`` = (gamma, full scale): the outline is fitted on the image
-    linearized by :func:`imaging.scanfile.linearize`.
+    ``tone`` = (gamma, full scale, the image linearized by
+    :func:`imaging.scanfile.linearize` with them): the outline is fitted on
+    the last.
     """
     if img.dtype != np.uint8 and img.dtype != np.float32:  # two kernel specialisations only
         img = img.astype(np.float32)
@@ -613,12 +614,13 @@ def _refine_two_pass(img, sign, circles, radius, px_per_mm=None, tone=(1.0, 1.0)
     start = np.where(ok[:, None], coarse[:, :3], circles)
     band = np.where(ok, config.FINE_BAND_PX, wide)
     fine = _refine(img, sign, start, band, config.N_RAYS)
-    if tone[0] == 1.0:
+    gamma, full, lin_img = tone
+    if gamma == 1.0:
         return _outer_edge(img, sign, fine, radius, px_per_mm)
     lin = fine.copy()  # the face and background levels in the same linear units
     for col in (6, 7):
-        lin[:, col] = sign * linearize(sign * fine[:, col], *tone)
-    out, sigma = _outer_edge(linearize(img, *tone), sign, lin, radius, px_per_mm)
+        lin[:, col] = sign * linearize(sign * fine[:, col], gamma, full)
+    out, sigma = _outer_edge(lin_img, sign, lin, radius, px_per_mm)
     out[:, 6:8] = fine[:, 6:8]  # scoring compares the stored levels
     return out, sigma
 
@@ -688,15 +690,11 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None):
     # a ray counts when the disk's own edge has fallen to the dark level within
     # fall_px of its steepest point: RIM_FALL_PX, doubled until the sample has
     # profiles (a wide blur keeps the disk's own edge bright farther out)
-    choice = None
-    fall_most = config.RIM_FALL_MAX_SIGMAS * sg_range[1]
-    for k in range(64):
-        fall_px = config.RIM_FALL_PX * 2.0**k  # read by run()
-        if fall_px > fall_most:
-            break
+    fall_px = config.RIM_FALL_PX  # read by run()
+    choice = _rim_family_and_blur(lambda *a: run(sample, *a, inside), sg_range)
+    while choice is None and 2.0 * fall_px <= config.RIM_FALL_MAX_SIGMAS * sg_range[1]:
+        fall_px *= 2.0
         choice = _rim_family_and_blur(lambda *a: run(sample, *a, inside), sg_range)
-        if choice is not None:
-            break
     if choice is None:
         return res, None
     mode, sigma, clear = choice
@@ -867,7 +865,8 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     floor = config.MIN_CONTRAST_FRACTION * _range(img)
     r_exp = expected_radius(circles[:, 2], sizes)
     scale = _scan_scale(sizes)
-    tone = (gamma, tone_full_scale(img))
+    full = tone_full_scale(img)
+    tone = (gamma, full, linearize(img, gamma, full))  # once: the outline fits' image
     res, sigma = (_refine_two_pass(img, sign, circles, r_exp, scale, tone) if n0
                   else (np.zeros((0, 9)), None))
     ref = population_reference(res, sizes)

@@ -58,7 +58,7 @@ import pandas as pd
 
 from imaging import config
 from imaging._render_kernel import paint_blobs, paint_disks, paint_polyline
-from imaging.scanfile import check_gamma
+from imaging.scanfile import check_gamma, linearize
 from imaging.units import check_dpi
 from imaging.units import px_per_mm as px_per_mm_at
 
@@ -321,11 +321,8 @@ def render_scan(
     noise_sd *= rng.standard_normal((rows, cols), dtype=f32)
     grey += noise_sd
     del noise_sd
-    if style.gamma != 1.0:
-        np.clip(grey, 0.0, 255.0, out=grey)
-        grey /= f32(255.0)
-        np.power(grey, f32(1.0 / style.gamma), out=grey)
-        grey *= f32(255.0)
+    # the encoding is the tone curve of exponent 1/gamma (linearize's inverse)
+    grey = linearize(grey, 1.0 / style.gamma, 255.0)
     if style.bit_depth == 16:
         image = np.clip(np.rint(grey * 257.0), 0, 65535).astype(np.uint16)
     else:
