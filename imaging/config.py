@@ -103,7 +103,7 @@ MAD_FLOOR_PX = 0.05  # lower bound on the MAD scale, so a perfect fit does not r
 FIT_ITERATIONS = 3  # rounds of (geometric fit, MAD rejection) (notes: twice was enough)
 GAUSS_NEWTON_STEPS = 4  # Gauss-Newton steps of the geometric circle fit per round (notes)
 MIN_RAYS_FRACTION = 0.15  # fewer accepted rays than this x N_RAYS: not a disk (ours)
-# Outer silhouette of the rim (imaging._refine_kernel.measure_rims). The
+# Outer silhouette of the rim (imaging._rim_kernel.measure_rims). The
 # steepest drop found above may lie inside the disk's outline (a dark chamfer
 # ring, a ramp, a bright bevel). The mean profile of the rays that reach the
 # open background is fitted with a generic rim: face level, a linear segment

@@ -1,0 +1,428 @@
+"""Numba kernel: the outer silhouette of each refined disk from its mean radial rim profile.
+
+Private to :mod:`imaging.detect` (its step 3b). For every disk refined by
+:func:`imaging._refine_kernel.refine_circles`, rays from the refined centre
+sample the profile across the steepest edge; the clean rays' mean profile is
+fitted with a generic rim model (face, a flat or ramped segment, background,
+one Gaussian blur), and the silhouette is the segment's outer end. Images are
+sampled as ``sign * I`` so that disks are always bright.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from compare.jit import njit
+from imaging._refine_kernel import _bilinear, _quantile, _segment_inside, _solve_sym3
+
+_PHI_Z = 6.0  # the tables span z in [-6, 6]; Φ is 0 or 1 and φ is 0 to 1e-8 beyond
+_PHI_DZ = 1.0 / 512.0  # linear interpolation error < 1e-6 (Φ'' ≤ 0.25, φ'' ≤ 0.4)
+PHI_TABLE = 0.5 * np.array(
+    [math.erfc(-(-_PHI_Z + i * _PHI_DZ) * 0.7071067811865476) for i in range(6145)]
+)
+PDF_TABLE = np.array(
+    [math.exp(-0.5 * (-_PHI_Z + i * _PHI_DZ) ** 2) / math.sqrt(2.0 * math.pi) for i in range(6145)]
+)
+# a rim segment narrower than this (px) is a single step (its basis vanishes)
+_W_TINY = 0.02
+# rim families of the model (measure_rims' ``mode``)
+RIM_FLAT = 0
+RIM_RAMP = 1
+
+
+@njit(cache=True)
+def _lookup(z, tab, lo, hi):
+    """``tab`` (PHI_TABLE or PDF_TABLE) at z by linear interpolation; ``lo``/``hi`` beyond ±6."""
+    t = (z + 6.0) * 512.0
+    if t <= 0.0:
+        return lo
+    if t >= tab.shape[0] - 1:
+        return hi
+    i = int(t)
+    f = t - i
+    return tab[i] + f * (tab[i + 1] - tab[i])
+
+
+@njit(cache=True)
+def _phi(z, tab):
+    """Standard normal CDF by linear interpolation in ``tab`` (PHI_TABLE; ~10x math.erfc)."""
+    return _lookup(z, tab, 0.0, 1.0)
+
+
+@njit(cache=True)
+def _rim_basis(uq, ui, w, sg, tab, ptab, bv):
+    """The four blurred basis profiles of the rim model at u = ``uq`` (filled into ``bv``).
+
+    Unblurred model: face level F for u < ui, a linear segment from L1 (at
+    ui) to L2 (at ui + w), background B beyond ui + w. Convolved with a
+    Gaussian of σ = ``sg`` it is B·bv[0] + F·bv[1] + L1·bv[2] + L2·bv[3] with
+    bv[0] = 1 − Φ(z2), bv[1] = Φ(z1), bv[3] = J / w, bv[2] = Φ(z2) − Φ(z1) − J / w,
+    z1 = (ui − u)/σ, z2 = (ui + w − u)/σ and J = ∫ (t − ui) G(u − t) dt over the
+    segment = σ(φ(z1) − φ(z2)) + (u − ui)(Φ(z2) − Φ(z1)).
+    """
+    we = max(w, _W_TINY)
+    z1 = (ui - uq) / sg
+    z2 = (ui + we - uq) / sg
+    p1 = _lookup(z1, tab, 0.0, 1.0)
+    p2 = _lookup(z2, tab, 0.0, 1.0)
+    g1 = _lookup(z1, ptab, 0.0, 0.0)
+    g2 = _lookup(z2, ptab, 0.0, 0.0)
+    jj = sg * (g1 - g2) + (uq - ui) * (p2 - p1)
+    bv[0] = 1.0 - p2
+    bv[1] = p1
+    bv[3] = jj / we
+    bv[2] = p2 - p1 - bv[3]
+
+
+@njit(cache=True)
+def _rim_model(u, p, m, ui, w, sg, mode, coef, tab, ptab, resid, bm):
+    """Levels (B, F, L1, L2) of the rim model for fixed (ui, w, σ), solved exactly into
+    ``coef``; fills ``resid`` (data − model) and returns the residual sum of squares.
+
+    ``mode`` RIM_FLAT: a flat segment, L1 = L2 (a dark ring, a bright bevel,
+    or none); RIM_RAMP: a ramp from the face level, L1 = F (an edge that
+    darkens or brightens gradually). Three free levels either way; a tiny
+    ridge keeps the normal equations solvable when w → 0 (one blurred step).
+    ``bm`` (m, 4) is scratch space for the basis.
+    """
+    bv = np.empty(4)
+    m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+    g0 = g1 = g2 = 0.0
+    for q in range(m):
+        _rim_basis(u[q], ui, w, sg, tab, ptab, bv)
+        for t in range(4):
+            bm[q, t] = bv[t]
+        c0 = bv[0]
+        if mode == RIM_FLAT:
+            c1 = bv[1]
+            c2 = bv[2] + bv[3]
+        else:
+            c1 = bv[1] + bv[2]
+            c2 = bv[3]
+        m00 += c0 * c0
+        m01 += c0 * c1
+        m02 += c0 * c2
+        m11 += c1 * c1
+        m12 += c1 * c2
+        m22 += c2 * c2
+        g0 += c0 * p[q]
+        g1 += c1 * p[q]
+        g2 += c2 * p[q]
+    m22 += 1e-6 * (m00 + m11) + 1e-12
+    b_l, f_l, l2, ok = _solve_sym3(m00, m01, m02, m11, m12, m22, g0, g1, g2, 1e-30)
+    if not ok:
+        return 1e300
+    coef[0] = b_l
+    coef[1] = f_l
+    coef[2] = l2 if mode == RIM_FLAT else f_l
+    coef[3] = l2
+    ss = 0.0
+    for q in range(m):
+        e = p[q] - coef[0] * bm[q, 0] - coef[1] * bm[q, 1] - coef[2] * bm[q, 2] - coef[3] * bm[q, 3]
+        resid[q] = e
+        ss += e * e
+    return ss
+
+
+@njit(cache=True)
+def _rim_fit(u, p, m, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab):
+    """Best of four Levenberg–Marquardt starts of (ui, w, σ) of the rim model.
+
+    Starts: the segment outside the steepest edge (ui = 0, w = 0.25 and 0.75
+    w_max: a dark ring whose face→ring drop is the steepest), and across or
+    inside it (ui = −0.5 w_max, w = 0.5 and 1.0 w_max: a ramp, whose
+    steepest point lies inside it, or a bright bevel, whose bevel→background
+    drop is the steepest). Returns ui, w, σ (px), the levels B, F, L1, L2 and
+    the residual SS (1e300 when no start converged).
+    """
+    best = np.zeros(8)
+    best[7] = 1e300
+    for ui0, f in ((0.0, 0.25), (0.0, 0.75), (-0.5, 0.5)):
+        res = _rim_fit_from(u, p, m, ui0 * w_max, f * w_max, w_max, sg_lo, sg_hi, mode, n_iter,
+                            tab, ptab)
+        # a flat segment that starts more than 2 px inside the steepest edge must be
+        # brighter than the face (a bevel catching the lamp); a darker one is a
+        # blurred or uneven face edge, not a rim
+        if mode == RIM_FLAT and res[0] < -2.0 and res[5] <= res[4]:
+            continue
+        if res[7] < best[7]:
+            best = res
+    return best
+
+
+@njit(cache=True)
+def _rim_fit_from(u, p, m, ui0, w0, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab):
+    """Least-squares (ui, w, σ) of the rim model by Levenberg–Marquardt from (ui0, w0).
+
+    σ is held fixed when ``sg_lo == sg_hi`` (the image's measured blur).
+    Returns the array (ui, w, σ, B, F, L1, L2, SS).
+    """
+    coef = np.zeros(4)
+    x = np.array([ui0, w0, min(max(1.0, sg_lo), sg_hi)])
+    lo = np.array([-2.0 - w_max, 0.0, sg_lo])
+    hi = np.array([2.0, w_max, sg_hi])
+    r0 = np.empty(m)
+    rt = np.empty(m)
+    bm = np.empty((m, 4))
+    ss = _rim_model(u, p, m, x[0], x[1], x[2], mode, coef, tab, ptab, r0, bm)
+    lam = 1e-2
+    h = 1e-3
+    jac = np.empty((m, 3))
+    fixed = hi[2] <= lo[2]
+    for _ in range(n_iter):
+        _rim_model(u, p, m, x[0], x[1], x[2], mode, coef, tab, ptab, r0, bm)
+        for t in range(3):
+            if t == 2 and fixed:
+                for q in range(m):
+                    jac[q, 2] = 0.0
+                continue
+            xt = x.copy()
+            # one-sided differences pointing into the box (w at its lower bound 0)
+            ht = h if xt[t] + h <= hi[t] else -h
+            xt[t] += ht
+            _rim_model(u, p, m, xt[0], xt[1], xt[2], mode, coef, tab, ptab, rt, bm)
+            for q in range(m):
+                jac[q, t] = (rt[q] - r0[q]) / ht
+        jtj = jac.T @ jac
+        jtr = jac.T @ r0
+        if fixed:
+            jtj[2, 2] = 1.0
+        improved = False
+        step_len = 0.0
+        for _try in range(6):
+            a = jtj.copy()
+            for t in range(3):
+                a[t, t] += lam * (jtj[t, t] + 1e-12)
+            d = np.linalg.solve(a, -jtr)
+            xn = np.minimum(np.maximum(x + d, lo), hi)
+            ssn = _rim_model(u, p, m, xn[0], xn[1], xn[2], mode, coef, tab, ptab, rt, bm)
+            if ssn < ss:
+                step_len = np.abs(xn - x).sum()
+                x = xn
+                ss = ssn
+                lam = max(lam * 0.3, 1e-6)
+                improved = True
+                break
+            lam *= 10.0
+        if not improved or step_len < 1e-4:
+            break
+    out = np.empty(8)
+    out[7] = _rim_model(u, p, m, x[0], x[1], x[2], mode, coef, tab, ptab, r0, bm)
+    out[0] = x[0]
+    out[1] = x[1]
+    out[2] = x[2]
+    for t in range(4):
+        out[3 + t] = coef[t]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def measure_rims(
+    img,
+    sign,
+    xc,
+    yc,
+    r_in,
+    face,
+    ok,
+    n_rays,
+    step,
+    inside_px,
+    w_max,
+    tail_px,
+    tail_frac,
+    dark_frac,
+    fall_px,
+    min_rays,
+    nb_ptr,
+    nb_idx,
+    nb_x,
+    nb_y,
+    nb_reach,
+    sg_lo,
+    sg_hi,
+    mode,
+    n_iter,
+    min_step,
+    tab,
+    ptab,
+):
+    """Outer silhouette of each refined disk from its mean radial profile (px).
+
+    Rays (``n_rays``, from the refined centre) are sampled on
+    u ∈ [−inside_px, w_max + tail_px] around the refined (steepest-edge)
+    radius ``r_in``. A ray counts when its last ``tail_px / 2`` px are at the
+    background (the 25 % quantile of those tails + ``tail_frac`` x contrast)
+    and its profile falls below bg + ``dark_frac`` x contrast within
+    ``fall_px`` of the edge and does not rise to that level again (no touching
+    neighbour). Each ray ends where it enters a neighbour's reach circle
+    (disk k's neighbours: ``nb_idx[nb_ptr[k]:nb_ptr[k + 1]]``, circles of
+    radius ``nb_reach`` px about (``nb_x``, ``nb_y``), indexed like those
+    arrays): beyond it the neighbour's blurred light adds to the profile.
+    The mean profile averages, at each u, the rays that reach it; it ends
+    where fewer than ``min_rays`` do, and a profile ending before
+    ``tail_px`` beyond the edge is not fitted. It is fitted with a generic
+    rim: the face level F for u < ui, a linear segment of width w from level
+    L1 to L2, the background B beyond ui + w, all blurred by one Gaussian σ in
+    [sg_lo, sg_hi] (``sg_lo == sg_hi``: σ fixed, the image's measured blur).
+    ``mode`` is the image's rim family: RIM_FLAT (L1 = L2: a dark ring, a
+    bright bevel, or no segment) or RIM_RAMP (L1 = F: an edge that darkens or
+    brightens gradually); the three free levels are solved exactly for each
+    (ui, w, σ). The silhouette is the outermost transition from disk material
+    to background: ui + w when the segment differs from the background by
+    more than ``min_step`` x the face→background drop, else ui (the segment
+    is background: a rim without chamfer).
+
+    Returns
+    -------
+    ndarray (N, 8): ui, edge − ui (px), σ (px), rays used, status (0 fitted,
+    1 not), segment mean level above background / drop, the fit's mean
+    squared residual (levels², 0 when no profile was fitted), outer step
+    (L2 − B) / drop.
+    """
+    n = xc.shape[0]
+    h, wd = img.shape
+    out = np.zeros((n, 8))
+    m = int(np.ceil((inside_px + w_max + tail_px) / step)) + 1
+    u = np.empty(m)
+    for q in range(m):
+        u[q] = -inside_px + q * step
+    n_tail = max(1, int(0.5 * tail_px / step))
+    prof = np.empty((n_rays, m))
+    tail = np.empty(n_rays)
+    use = np.zeros(n_rays, dtype=np.bool_)
+    mean = np.empty(m)
+    cnt = np.empty(m)
+    stop = np.empty(n_rays, dtype=np.int64)
+    q15 = int(np.ceil((inside_px + 1.5) / step))
+    q0 = int(np.ceil(inside_px / step))  # the steepest edge
+    q_fall_max = int(np.ceil((inside_px + fall_px) / step))
+    for k in range(n):
+        out[k, 4] = 1.0
+        if not ok[k]:
+            continue
+        n_v = 0
+        for j in range(n_rays):
+            use[j] = False
+            c = np.cos(2.0 * np.pi * (j + 0.25) / n_rays)
+            sn = np.sin(2.0 * np.pi * (j + 0.25) / n_rays)
+            s0 = r_in[k] + u[0]
+            s1 = r_in[k] + u[m - 1]
+            xa = xc[k] + s0 * c
+            ya = yc[k] + s0 * sn
+            xb = xc[k] + s1 * c
+            yb = yc[k] + s1 * sn
+            if not _segment_inside(xa, ya, xb, yb, wd, h):
+                continue
+            # the ray is used up to where a neighbour's light can reach: its
+            # circle of radius nb_reach (its silhouette plus the blur's reach)
+            t_stop = 1e30
+            for t_i in range(nb_ptr[k], nb_ptr[k + 1]):
+                g = nb_idx[t_i]
+                gx = nb_x[g] - xc[k]
+                gy = nb_y[g] - yc[k]
+                b = gx * c + gy * sn
+                cc = gx * gx + gy * gy - nb_reach[g] * nb_reach[g]
+                disc = b * b - cc
+                if b > 0.0 and disc > 0.0:
+                    t_stop = min(t_stop, b - np.sqrt(disc))
+            last = m
+            for q in range(m):
+                if r_in[k] + u[q] > t_stop:
+                    last = q
+                    break
+            if last < q15 + n_tail:
+                continue  # a neighbour's light right outside the edge: no profile
+            stop[j] = last
+            acc = 0.0
+            for q in range(last):
+                s = r_in[k] + u[q]
+                v = sign * _bilinear(img, xc[k] + s * c, yc[k] + s * sn)
+                prof[j, q] = v
+                if q >= last - n_tail:
+                    acc += v
+            tail[j] = acc / n_tail
+            use[j] = True
+            n_v += 1
+        if n_v < min_rays:
+            continue
+        tmp = np.empty(n_v)
+        c_v = 0
+        for j in range(n_rays):
+            if use[j]:
+                tmp[c_v] = tail[j]
+                c_v += 1
+        bg = _quantile(tmp, n_v, 0.25)
+        contrast = face[k] - bg
+        if contrast <= 0.0:
+            continue
+        dark = bg + dark_frac * contrast
+        n_u = 0
+        for q in range(m):
+            mean[q] = 0.0
+            cnt[q] = 0.0
+        for j in range(n_rays):
+            if not use[j]:
+                continue
+            if tail[j] > bg + tail_frac * contrast:
+                continue
+            # the disk's own edge falls to the dark level within fall_px; a
+            # profile that stays bright longer or rises to it again runs into a
+            # touching neighbour
+            q_fall = q0
+            while q_fall < stop[j] and prof[j, q_fall] > dark:
+                q_fall += 1
+            if q_fall > q_fall_max:
+                continue  # not dark soon enough beyond the edge
+            again = False
+            for q in range(q_fall + 1, stop[j]):
+                if prof[j, q] > dark:
+                    again = True
+                    break
+            if again:
+                continue
+            for q in range(stop[j]):
+                mean[q] += prof[j, q]
+                cnt[q] += 1.0
+            n_u += 1
+        out[k, 3] = n_u
+        if n_u < min_rays:
+            continue
+        m_k = m  # the profile ends where fewer than min_rays rays reach
+        for q in range(m):
+            if cnt[q] < min_rays:
+                m_k = q
+                break
+            mean[q] /= cnt[q]
+        if m_k < m:
+            if u[m_k - 1] < tail_px:
+                continue  # too short to see the background beyond the rim
+        fit = _rim_fit(u, mean, m_k, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab)
+        if fit[7] >= 1e299:
+            continue  # no fit: the disk takes the image's median offset
+        ui, w, sg = fit[0], fit[1], fit[2]
+        b_l, f_l, l1, l2 = fit[3], fit[4], fit[5], fit[6]
+        out[k, 6] = fit[7] / m_k  # mean squared residual of the fit (levels²)
+        drop = f_l - b_l
+        out[k, 0] = ui
+        out[k, 2] = sg
+        if drop <= 0.0:
+            continue
+        seg = 0.5 * (l1 + l2) - b_l  # the segment's mean level above the background
+        out[k, 5] = seg / drop
+        out[k, 7] = (l2 - b_l) / drop
+        if (
+            ui > 1.9
+            or ui < -1.9 - w_max
+            or w > 0.95 * w_max
+            or (sg_hi > sg_lo and (sg <= 1.01 * sg_lo or sg >= 0.99 * sg_hi))
+        ):
+            continue  # the fit ran to a bound: not a face/rim/background profile
+        if max(l1, l2) - b_l <= min_step * drop:
+            out[k, 1] = 0.0  # the segment is background: the face edge is the outer one
+        else:
+            out[k, 1] = w
+        out[k, 4] = 0.0
+    return out

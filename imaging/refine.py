@@ -1,0 +1,328 @@
+"""Sub-pixel refinement of first-pass circles: the steepest edge, then the outer silhouette.
+
+Private to :mod:`imaging` (steps 3 and 3b of :mod:`imaging.detect`'s
+pipeline). :func:`refine_two_pass` runs the ray kernel
+:func:`imaging._refine_kernel.refine_circles` twice (coarse, then fine)
+and moves each radius from the steepest edge to the outer silhouette by
+:func:`imaging._rim_kernel.measure_rims`, with the image's rim family and
+blur σ measured first on a sample of disks. Lengths in px; images are
+sampled as ``sign * I`` so that disks are always bright.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from imaging import config
+from imaging._refine_kernel import OK, refine_circles
+from imaging._rim_kernel import PDF_TABLE, PHI_TABLE, RIM_FLAT, RIM_RAMP, measure_rims
+from imaging.scanfile import linearize
+
+__all__ = ["refine_two_pass", "run_chunks"]
+
+_N_THREADS = max(1, min(4, os.cpu_count() or 1))  # refinement threads (the kernel releases the GIL)
+
+
+def _refine(img, sign, circles, band, n_rays, step=config.RAY_STEP_PX):
+    """Run the refinement kernel over all circles, split across threads (the kernel is nogil)."""
+    c = np.ascontiguousarray(circles, dtype=np.float64)
+    band = np.ascontiguousarray(band, dtype=np.float64)
+    n = len(c)
+    n_chunks = max(1, min(_N_THREADS, n // 64))
+    bounds = np.linspace(0, n, n_chunks + 1).astype(int)
+    if n_chunks == 1:
+        return _refine_chunk(img, sign, c, band, n_rays, step)
+    with ThreadPoolExecutor(n_chunks) as pool:
+        parts = pool.map(
+            lambda k: _refine_chunk(
+                img,
+                sign,
+                c[bounds[k] : bounds[k + 1]],
+                band[bounds[k] : bounds[k + 1]],
+                n_rays,
+                step,
+            ),
+            range(n_chunks),
+        )
+        return np.concatenate(list(parts))
+
+
+def _refine_chunk(img, sign, c, band, n_rays, step):
+    return refine_circles(
+        img,
+        float(sign),
+        c[:, 0].copy(),
+        c[:, 1].copy(),
+        c[:, 2].copy(),
+        band,
+        int(n_rays),
+        float(step),
+        max(1, round(config.PROFILE_BOX_PX / step)),
+        config.OUTSIDE_CHECK_PX,
+        config.OUTSIDE_DARK_FRACTION,
+        config.EDGE_MIN_CONTRAST_FRACTION,
+        config.MAD_CUT,
+        config.MAD_FLOOR_PX,
+        config.FIT_ITERATIONS,
+        config.GAUSS_NEWTON_STEPS,
+        int(np.ceil(config.MIN_RAYS_FRACTION * n_rays)),
+    )
+
+
+def refine_two_pass(img, sign, circles, radius, px_per_mm=None, tone=(1.0, 1.0, None)):
+    """Coarse pass (few rays, wide band) then fine pass (many rays, narrow band), outer edge.
+
+    ``radius``: expected radius (px), scalar or one per circle. Returns the
+    kernel output (N, 9) and the image's blur σ (px) measured on the rims
+    (None when too few disks had a clean rim). ``px_per_mm``: the scan's
+    scale (None for a photo without one), which bounds the blur and the rim
+    width searched in mm as well as in px.
+    ``tone`` = (gamma, full scale, the image linearized by
+    :func:`imaging.scanfile.linearize` with them): the outline is fitted on
+    the last.
+    """
+    if img.dtype != np.uint8 and img.dtype != np.float32:  # two kernel specialisations only
+        img = img.astype(np.float32)
+    n = len(circles)
+    wide = np.maximum(
+        config.COARSE_BAND_MIN_PX, config.COARSE_BAND_R * np.broadcast_to(radius, (n,))
+    )
+    coarse = _refine(img, sign, circles, wide, config.COARSE_RAYS, config.COARSE_STEP_PX)
+    ok = coarse[:, 8] == OK
+    start = np.where(ok[:, None], coarse[:, :3], circles)
+    band = np.where(ok, config.FINE_BAND_PX, wide)
+    fine = _refine(img, sign, start, band, config.N_RAYS)
+    gamma, full, lin_img = tone
+    if gamma == 1.0:
+        return _outer_edge(img, sign, fine, radius, px_per_mm)
+    lin = fine.copy()  # the face and background levels in the same linear units
+    for col in (6, 7):
+        lin[:, col] = sign * linearize(sign * fine[:, col], gamma, full)
+    out, sigma = _outer_edge(lin_img, sign, lin, radius, px_per_mm)
+    out[:, 6:8] = fine[:, 6:8]  # scoring compares the stored levels
+    return out, sigma
+
+
+def _outer_edge(img, sign, res, radius, px_per_mm=None):
+    """Move each refined radius from the steepest edge to the disk's outer silhouette (px).
+
+    :func:`imaging._rim_kernel.measure_rims` fits the rim per disk with the
+    image's rim family and blur σ (measured first on a sample, see the module
+    docstring, step 3b); each ray stops where a neighbour's light begins
+    (:func:`_neighbour_lists`); disks without enough clean rays take the median
+    offset of the others (the rims are machined alike on all cylinders).
+    Returns the corrected kernel output and σ (px; None when not measured).
+    """
+    ok = res[:, 8] == OK
+    if not ok.any():
+        return res, None
+    w_max = max(config.RIM_MAX_WIDTH_MIN_PX, config.RIM_MAX_WIDTH_R * float(np.median(radius)))
+    sg_max = config.RIM_SIGMA_RANGE_PX[1]
+    if px_per_mm is not None:  # a scan: the chamfer and the optics' blur are bounded in mm
+        w_max = max(w_max, config.RIM_MAX_WIDTH_MM * px_per_mm)
+        sg_max = max(sg_max, config.RIM_SIGMA_MAX_MM * px_per_mm)
+    sg_range = (config.RIM_SIGMA_RANGE_PX[0], float(sg_max))
+
+    def run(sel, sg_lo, sg_hi, mode, inside, nb=None):
+        sel_idx = np.arange(len(res))[sel]
+        ptr, nbi, reach = _neighbour_lists(res, ok, sel_idx, nb, w_max + config.RIM_TAIL_PX)
+        return measure_rims(
+            img,
+            float(sign),
+            res[sel, 0].copy(),
+            res[sel, 1].copy(),
+            res[sel, 2].copy(),
+            res[sel, 6].copy(),
+            ok[sel].copy(),
+            config.RIM_RAYS,
+            config.RIM_STEP_PX,
+            inside,
+            w_max,
+            config.RIM_TAIL_PX,
+            config.RIM_TAIL_FRACTION,
+            config.OUTSIDE_DARK_FRACTION,
+            fall_px,
+            config.RIM_MIN_RAYS,
+            ptr,
+            nbi,
+            res[:, 0].copy(),
+            res[:, 1].copy(),
+            reach,
+            sg_lo,
+            sg_hi,
+            mode,
+            config.RIM_ITERATIONS,
+            config.RIM_MIN_STEP_FRACTION,
+            PHI_TABLE,
+            PDF_TABLE,
+        )
+
+    # 1. on a sample of disks, the image's rim family and blur σ
+    #    (:func:`_rim_family_and_blur`); the profile starts RIM_INSIDE_PX inside
+    #    the steepest edge, or RIM_INSIDE_SIGMAS σ when the blur measured is
+    #    wider (the face level must be seen inside the blurred steps: σ = 3 px
+    #    needs 9 px), and then the blur is measured again
+    idx = np.flatnonzero(ok)
+    sample = idx[:: max(1, len(idx) // config.RIM_BLUR_SAMPLE)]
+    inside = config.RIM_INSIDE_PX
+    # a ray counts when the disk's own edge has fallen to the dark level within
+    # fall_px of its steepest point: RIM_FALL_PX, doubled until the sample has
+    # profiles (a wide blur keeps the disk's own edge bright farther out)
+    fall_px = config.RIM_FALL_PX  # read by run()
+    choice = _rim_family_and_blur(lambda *a: run(sample, *a, inside), sg_range)
+    while choice is None and 2.0 * fall_px <= config.RIM_FALL_MAX_SIGMAS * sg_range[1]:
+        fall_px *= 2.0
+        choice = _rim_family_and_blur(lambda *a: run(sample, *a, inside), sg_range)
+    if choice is None:
+        return res, None
+    mode, sigma, clear = choice
+    for _ in range(config.RIM_INSIDE_ROUNDS - 1):
+        wider = config.RIM_INSIDE_SIGMAS * sigma
+        if wider <= inside:
+            break
+        again = _rim_family_and_blur(lambda *a, i=wider: run(sample, *a, i), sg_range)
+        if again is None:
+            break  # too few clean profiles that long: keep the narrower window's measure
+        inside, (mode, sigma, clear) = wider, again
+    # 2. the neighbours' light: each ray is used only up to where a
+    #    neighbour's silhouette (its steepest edge + the sample's median
+    #    offset) plus RIM_NEIGHBOUR_SIGMAS σ of blur begins, and σ (the
+    #    family too, unless the uncut choice was clear) is measured again on
+    #    profiles so cut
+    nb = None
+    first = run(sample, sigma, sigma, mode, inside)
+    good = first[:, 4] == 0
+    if good.any():
+        delta = max(0.0, float(np.median(first[good, 0] + first[good, 1])))
+        reach = res[:, 2] + delta + config.RIM_NEIGHBOUR_SIGMAS * sigma
+        cut = run(sample, sigma, sigma, mode, inside, reach)
+        # cut profiles are used when most disks keep one (the blur is narrower
+        # than the gaps); else the rays run into the neighbours' light regardless
+        if (cut[:, 4] == 0).sum() >= config.RIM_CUT_KEEP * good.sum():
+            # the family is chosen again unless the uncut profiles chose it
+            # clearly (then σ alone: the grid of both families is most of the time)
+            again = _rim_family_and_blur(lambda *a: run(sample, *a, inside, reach), sg_range,
+                                         mode if clear else None)
+            if again is not None:
+                mode, sigma, clear = again
+                nb = res[:, 2] + delta + config.RIM_NEIGHBOUR_SIGMAS * sigma
+    # 3. every disk with that σ and that rim family
+    rim = run_chunks(lambda sl: run(sl, sigma, sigma, mode, inside, nb), len(res))
+    fitted = ok & (rim[:, 4] == 0)
+    offset = rim[:, 0] + rim[:, 1]
+    # a blurred circle's level crossings lie σ²/2r inside its edge (the 1-D
+    # step model ignores the curvature): 0.015 px at σ = 1.2, 0.1 px at σ = 3
+    offset = offset + sigma**2 / (2.0 * np.maximum(res[:, 2] + offset, 1.0))
+    fallback = float(np.median(offset[fitted])) if fitted.any() else 0.0
+    res = res.copy()
+    res[ok, 2] += np.where(fitted[ok], offset[ok], fallback)
+    return res, sigma
+
+
+def _neighbour_lists(res, ok, sel_idx, reach, window):
+    """Neighbours whose light may enter the rim profiles of the disks ``sel_idx``.
+
+    ``reach`` (N,) px: radius, about each refined centre, beyond which that
+    disk sends no light; None: no neighbour considered. A disk j counts for
+    disk k when its reach circle comes within ``window`` px of k's steepest
+    edge (radius ``res[k, 2]``). Returns CSR pointers (len(sel_idx) + 1,),
+    the neighbours' indices into ``res`` (int64) and the reach (N,) float64.
+    """
+    n = len(sel_idx)
+    if reach is None:
+        return np.zeros(n + 1, np.int64), np.zeros(0, np.int64), np.zeros(len(res))
+    reach = np.asarray(reach, dtype=np.float64)
+    good = np.flatnonzero(ok)
+    pts = res[good, :2]
+    far = float(res[good, 2].max()) + window + float(reach[good].max())
+    pairs = cKDTree(pts).query_pairs(far, output_type="ndarray")
+    k = good[np.concatenate([pairs[:, 0], pairs[:, 1]])]
+    j = good[np.concatenate([pairs[:, 1], pairs[:, 0]])]
+    d = np.hypot(res[k, 0] - res[j, 0], res[k, 1] - res[j, 1])
+    keep = d < res[k, 2] + window + reach[j]
+    k, j = k[keep], j[keep]
+    row = np.full(len(res), -1, np.int64)
+    row[sel_idx] = np.arange(n)
+    r = row[k]
+    k, j, r = k[r >= 0], j[r >= 0], r[r >= 0]
+    order = np.argsort(r, kind="stable")
+    ptr = np.zeros(n + 1, np.int64)
+    np.add.at(ptr, r + 1, 1)
+    return np.cumsum(ptr), j[order].astype(np.int64), reach
+
+
+def _rim_family_and_blur(fit, sg_range, family=None):
+    """The image's rim family and blur σ (px) from fits to a sample of disks; None if too few.
+
+    ``fit(sg_lo, sg_hi, mode)`` runs :func:`imaging._rim_kernel.measure_rims`
+    (σ searched over ``sg_range``, px)
+    on the sample. The family (a flat segment: ring, bevel, none; or a ramp
+    from the face level) and σ: the pair whose fits with σ held fixed leave
+    the least total residual over the sample (a profile likelihood on a
+    geometric grid of σ, refined by a parabola; a free per-disk σ trades off
+    against the rim width and is biased). A fit that does not converge counts
+    as the disk's worst residual of any converged fit: a family that cannot
+    describe a disk's profile at some σ is at least as bad there as its worst
+    description (a wide ramp fails as a flat ring at nearly every σ: it is a
+    ramp). σ is then the median of free fits of that family (the profile's
+    minimum is shallow where the rim is narrower than ~2σ). Returns (family,
+    σ, clear): ``clear`` when one family's total residual is below
+    RIM_FAMILY_CLEAR x the other's. With ``family`` given, only σ is measured,
+    for that family (None when fewer than RIM_MIN_DISKS fits converge).
+    """
+    if family is not None:
+        free = fit(*sg_range, family)
+        good = free[:, 4] == 0
+        if good.sum() < config.RIM_MIN_DISKS:
+            return None
+        return family, float(np.median(free[good, 2])), True
+    grid = np.geomspace(*sg_range, config.RIM_SIGMA_GRID)
+    jobs = [(mode, sg) for mode in (RIM_FLAT, RIM_RAMP) for sg in grid]
+    with ThreadPoolExecutor(_N_THREADS) as pool:  # the kernel releases the GIL
+        out = list(pool.map(lambda j: fit(j[1], j[1], j[0])[:, 6], jobs))
+    mse = {mode: np.array(out[k * len(grid) : (k + 1) * len(grid)])
+           for k, mode in enumerate((RIM_FLAT, RIM_RAMP))}
+    both = np.concatenate([mse[RIM_FLAT], mse[RIM_RAMP]])
+    seen = (both > 0).any(axis=0)
+    if seen.sum() < config.RIM_MIN_DISKS:
+        return None
+    worst = both[:, seen].max(axis=0)
+    best = {}
+    for mode, v in mse.items():
+        tot = np.where(v[:, seen] > 0, v[:, seen], worst).sum(axis=1)
+        i = int(np.argmin(tot))
+        best[mode] = (_parabola_min(np.log(grid), tot, i), tot[i])
+    mode = RIM_RAMP if best[RIM_RAMP][1] < config.RIM_RAMP_GAIN * best[RIM_FLAT][1] else RIM_FLAT
+    free = fit(*sg_range, mode)
+    good = free[:, 4] == 0
+    sigma = float(np.median(free[good, 2])) if good.any() else float(np.exp(best[mode][0]))
+    ratio = best[RIM_RAMP][1] / max(best[RIM_FLAT][1], 1e-300)
+    clear = not config.RIM_FAMILY_CLEAR < ratio < 1.0 / config.RIM_FAMILY_CLEAR
+    return mode, sigma, clear
+
+
+def _parabola_min(x, y, i):
+    """x at the minimum of the parabola through the grid point i of y(x) and its neighbours."""
+    if i == 0 or i == len(x) - 1:
+        return float(x[i])
+    x0, x1, x2 = x[i - 1 : i + 2]
+    y0, y1, y2 = y[i - 1 : i + 2]
+    den = (x0 - x1) * (x0 - x2) * (x1 - x2)
+    a = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / den
+    b = (x2 * x2 * (y0 - y1) + x1 * x1 * (y2 - y0) + x0 * x0 * (y1 - y2)) / den
+    return float(-b / (2.0 * a)) if a > 0 else float(x1)
+
+
+def run_chunks(fn, n):
+    """Concatenate fn(slice) over up to _N_THREADS chunks of range(n), run in threads."""
+    n_chunks = max(1, min(_N_THREADS, n // 64))
+    bounds = np.linspace(0, n, n_chunks + 1).astype(int)
+    slices = [slice(bounds[k], bounds[k + 1]) for k in range(n_chunks)]
+    if n_chunks == 1:
+        return fn(slices[0])
+    with ThreadPoolExecutor(n_chunks) as pool:
+        return np.concatenate(list(pool.map(fn, slices)))
