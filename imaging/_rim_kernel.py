@@ -33,6 +33,26 @@ RIM_RAMP = 1
 
 
 @njit(cache=True)
+def _clip_weights(img, x, y, lo, hi):
+    """Bilinear weights at (x, y) of the pixels at ``hi`` or above and at ``lo`` or below."""
+    j = int(np.floor(x))
+    i = int(np.floor(y))
+    fx = x - j
+    fy = y - i
+    w_hi = 0.0
+    w_lo = 0.0
+    for di in range(2):
+        for dj in range(2):
+            wt = (fx if dj else 1.0 - fx) * (fy if di else 1.0 - fy)
+            v = float(img[i + di, j + dj])
+            if v >= hi:
+                w_hi += wt
+            if v <= lo:
+                w_lo += wt
+    return w_hi, w_lo
+
+
+@njit(cache=True)
 def _lookup(z, tab, lo, hi):
     """``tab`` (PHI_TABLE or PDF_TABLE) at z by linear interpolation; ``lo``/``hi`` beyond ±6."""
     t = (z + 6.0) * 512.0
@@ -76,58 +96,90 @@ def _rim_basis(uq, ui, w, sg, tab, ptab, bv):
     bv[2] = p2 - p1 - bv[3]
 
 
+# the censoring of a mean-profile sample (measure_rims' ``cens``), in units of
+# sign * image: a ray's pixel at the image's clip level makes the sample a
+# bound on the unclipped level, not a value
+CENS_NONE = 0
+CENS_ABOVE = 1  # the unclipped level is at least the sample (clipped at the top)
+CENS_BELOW = 2  # ... at most the sample (clipped at the bottom)
+CENS_BOTH = 3  # clipped both ways at this u: no information
+_CENS_ROUNDS = 6  # active-set rounds of the censored level solve (ours; settles in 2-3)
+
+
 @njit(cache=True)
-def _rim_model(u, p, m, ui, w, sg, mode, coef, tab, ptab, resid, bm):
-    """Levels (B, F, L1, L2) of the rim model for fixed (ui, w, σ), solved exactly into
+def _rim_model(u, p, m, ui, w, sg, mode, coef, tab, ptab, resid, bm, cens, n_cens):
+    """Levels (B, F, L1, L2) of the rim model for fixed (ui, w, σ), solved into
     ``coef``; fills ``resid`` (data − model) and returns the residual sum of squares.
 
     ``mode`` RIM_FLAT: a flat segment, L1 = L2 (a dark ring, a bright bevel,
     or none); RIM_RAMP: a ramp from the face level, L1 = F (an edge that
     darkens or brightens gradually). Three free levels either way; a tiny
     ridge keeps the normal equations solvable when w → 0 (one blurred step).
-    ``bm`` (m, 4) is scratch space for the basis.
+    ``bm`` (m, 4) is scratch space for the basis. ``cens`` (m,) marks the
+    samples that are bounds (CENS_ABOVE, CENS_BELOW) or void (CENS_BOTH);
+    with ``n_cens`` > 0 the levels are the censored least squares (a bound
+    counts only where the model violates it: a Tobit fit by active sets) and
+    a bound's residual is its violation.
     """
     bv = np.empty(4)
-    m00 = m01 = m02 = m11 = m12 = m22 = 0.0
-    g0 = g1 = g2 = 0.0
     for q in range(m):
         _rim_basis(u[q], ui, w, sg, tab, ptab, bv)
         for t in range(4):
             bm[q, t] = bv[t]
-        c0 = bv[0]
-        if mode == RIM_FLAT:
-            c1 = bv[1]
-            c2 = bv[2] + bv[3]
-        else:
-            c1 = bv[1] + bv[2]
-            c2 = bv[3]
-        m00 += c0 * c0
-        m01 += c0 * c1
-        m02 += c0 * c2
-        m11 += c1 * c1
-        m12 += c1 * c2
-        m22 += c2 * c2
-        g0 += c0 * p[q]
-        g1 += c1 * p[q]
-        g2 += c2 * p[q]
-    m22 += 1e-6 * (m00 + m11) + 1e-12
-    b_l, f_l, l2, ok = _solve_sym3(m00, m01, m02, m11, m12, m22, g0, g1, g2, 1e-30)
-    if not ok:
-        return 1e300
-    coef[0] = b_l
-    coef[1] = f_l
-    coef[2] = l2 if mode == RIM_FLAT else f_l
-    coef[3] = l2
+    act = np.empty(m, dtype=np.bool_)
+    for q in range(m):
+        act[q] = cens[q] != CENS_BOTH
+    rounds = _CENS_ROUNDS if n_cens > 0 else 1
+    for _ in range(rounds):
+        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+        g0 = g1 = g2 = 0.0
+        for q in range(m):
+            if not act[q]:
+                continue
+            c0 = bm[q, 0]
+            if mode == RIM_FLAT:
+                c1 = bm[q, 1]
+                c2 = bm[q, 2] + bm[q, 3]
+            else:
+                c1 = bm[q, 1] + bm[q, 2]
+                c2 = bm[q, 3]
+            m00 += c0 * c0
+            m01 += c0 * c1
+            m02 += c0 * c2
+            m11 += c1 * c1
+            m12 += c1 * c2
+            m22 += c2 * c2
+            g0 += c0 * p[q]
+            g1 += c1 * p[q]
+            g2 += c2 * p[q]
+        m22 += 1e-6 * (m00 + m11) + 1e-12
+        b_l, f_l, l2, ok = _solve_sym3(m00, m01, m02, m11, m12, m22, g0, g1, g2, 1e-30)
+        if not ok:
+            return 1e300
+        coef[0] = b_l
+        coef[1] = f_l
+        coef[2] = l2 if mode == RIM_FLAT else f_l
+        coef[3] = l2
+        changed = False
+        for q in range(m):
+            e = (p[q] - coef[0] * bm[q, 0] - coef[1] * bm[q, 1] - coef[2] * bm[q, 2]
+                 - coef[3] * bm[q, 3])
+            c = cens[q]
+            a = (c == CENS_NONE) or (c == CENS_ABOVE and e > 0.0) or (c == CENS_BELOW and e < 0.0)
+            resid[q] = e if a else 0.0
+            if a != act[q]:
+                changed = True
+                act[q] = a
+        if not changed:
+            break
     ss = 0.0
     for q in range(m):
-        e = p[q] - coef[0] * bm[q, 0] - coef[1] * bm[q, 1] - coef[2] * bm[q, 2] - coef[3] * bm[q, 3]
-        resid[q] = e
-        ss += e * e
+        ss += resid[q] * resid[q]
     return ss
 
 
 @njit(cache=True)
-def _rim_fit(u, p, m, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab):
+def _rim_fit(u, p, m, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab, cens, n_cens):
     """Best of four Levenberg–Marquardt starts of (ui, w, σ) of the rim model.
 
     Starts: the segment outside the steepest edge (ui = 0, w = 0.25 and 0.75
@@ -141,7 +193,7 @@ def _rim_fit(u, p, m, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab):
     best[7] = 1e300
     for ui0, f in ((0.0, 0.25), (0.0, 0.75), (-0.5, 0.5)):
         res = _rim_fit_from(u, p, m, ui0 * w_max, f * w_max, w_max, sg_lo, sg_hi, mode, n_iter,
-                            tab, ptab)
+                            tab, ptab, cens, n_cens)
         # a flat segment that starts more than 2 px inside the steepest edge must be
         # brighter than the face (a bevel catching the lamp); a darker one is a
         # blurred or uneven face edge, not a rim
@@ -153,7 +205,8 @@ def _rim_fit(u, p, m, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab):
 
 
 @njit(cache=True)
-def _rim_fit_from(u, p, m, ui0, w0, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab):
+def _rim_fit_from(u, p, m, ui0, w0, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab, cens,
+                  n_cens):
     """Least-squares (ui, w, σ) of the rim model by Levenberg–Marquardt from (ui0, w0).
 
     σ is held fixed when ``sg_lo == sg_hi`` (the image's measured blur).
@@ -166,13 +219,13 @@ def _rim_fit_from(u, p, m, ui0, w0, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab
     r0 = np.empty(m)
     rt = np.empty(m)
     bm = np.empty((m, 4))
-    ss = _rim_model(u, p, m, x[0], x[1], x[2], mode, coef, tab, ptab, r0, bm)
+    ss = _rim_model(u, p, m, x[0], x[1], x[2], mode, coef, tab, ptab, r0, bm, cens, n_cens)
     lam = 1e-2
     h = 1e-3
     jac = np.empty((m, 3))
     fixed = hi[2] <= lo[2]
     for _ in range(n_iter):
-        _rim_model(u, p, m, x[0], x[1], x[2], mode, coef, tab, ptab, r0, bm)
+        _rim_model(u, p, m, x[0], x[1], x[2], mode, coef, tab, ptab, r0, bm, cens, n_cens)
         for t in range(3):
             if t == 2 and fixed:
                 for q in range(m):
@@ -182,7 +235,7 @@ def _rim_fit_from(u, p, m, ui0, w0, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab
             # one-sided differences pointing into the box (w at its lower bound 0)
             ht = h if xt[t] + h <= hi[t] else -h
             xt[t] += ht
-            _rim_model(u, p, m, xt[0], xt[1], xt[2], mode, coef, tab, ptab, rt, bm)
+            _rim_model(u, p, m, xt[0], xt[1], xt[2], mode, coef, tab, ptab, rt, bm, cens, n_cens)
             for q in range(m):
                 jac[q, t] = (rt[q] - r0[q]) / ht
         jtj = jac.T @ jac
@@ -197,7 +250,8 @@ def _rim_fit_from(u, p, m, ui0, w0, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab
                 a[t, t] += lam * (jtj[t, t] + 1e-12)
             d = np.linalg.solve(a, -jtr)
             xn = np.minimum(np.maximum(x + d, lo), hi)
-            ssn = _rim_model(u, p, m, xn[0], xn[1], xn[2], mode, coef, tab, ptab, rt, bm)
+            ssn = _rim_model(u, p, m, xn[0], xn[1], xn[2], mode, coef, tab, ptab, rt, bm, cens,
+                             n_cens)
             if ssn < ss:
                 step_len = np.abs(xn - x).sum()
                 x = xn
@@ -209,7 +263,7 @@ def _rim_fit_from(u, p, m, ui0, w0, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab
         if not improved or step_len < 1e-4:
             break
     out = np.empty(8)
-    out[7] = _rim_model(u, p, m, x[0], x[1], x[2], mode, coef, tab, ptab, r0, bm)
+    out[7] = _rim_model(u, p, m, x[0], x[1], x[2], mode, coef, tab, ptab, r0, bm, cens, n_cens)
     out[0] = x[0]
     out[1] = x[1]
     out[2] = x[2]
@@ -241,6 +295,8 @@ def measure_rims(
     nb_x,
     nb_y,
     nb_reach,
+    clip_lo,
+    clip_hi,
     sg_lo,
     sg_hi,
     mode,
@@ -291,6 +347,11 @@ def measure_rims(
         u[q] = -inside_px + q * step
     n_tail = max(1, int(0.5 * tail_px / step))
     prof = np.empty((n_rays, m))
+    clip_up = np.zeros((n_rays, m))  # clipped share of each sample, in units of sign * image
+    clip_dn = np.zeros((n_rays, m))
+    cens = np.empty(m, dtype=np.int64)
+    n_up = np.empty(m)
+    n_dn = np.empty(m)
     tail = np.empty(n_rays)
     use = np.zeros(n_rays, dtype=np.bool_)
     mean = np.empty(m)
@@ -341,6 +402,9 @@ def measure_rims(
                 s = r_in[k] + u[q]
                 v = sign * _bilinear(img, xc[k] + s * c, yc[k] + s * sn)
                 prof[j, q] = v
+                w_hi, w_lo = _clip_weights(img, xc[k] + s * c, yc[k] + s * sn, clip_lo, clip_hi)
+                clip_up[j, q] = w_hi if sign > 0 else w_lo
+                clip_dn[j, q] = w_lo if sign > 0 else w_hi
                 if q >= last - n_tail:
                     acc += v
             tail[j] = acc / n_tail
@@ -363,6 +427,9 @@ def measure_rims(
         for q in range(m):
             mean[q] = 0.0
             cnt[q] = 0.0
+            cens[q] = CENS_NONE
+            n_up[q] = 0.0
+            n_dn[q] = 0.0
         for j in range(n_rays):
             if not use[j]:
                 continue
@@ -386,6 +453,8 @@ def measure_rims(
             for q in range(stop[j]):
                 mean[q] += prof[j, q]
                 cnt[q] += 1.0
+                n_up[q] += clip_up[j, q]
+                n_dn[q] += clip_dn[j, q]
             n_u += 1
         out[k, 3] = n_u
         if n_u < min_rays:
@@ -399,7 +468,17 @@ def measure_rims(
         if m_k < m:
             if u[m_k - 1] < tail_px:
                 continue  # too short to see the background beyond the rim
-        fit = _rim_fit(u, mean, m_k, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab)
+        # a sample is a bound when any of its rays' pixels is clipped: the light
+        # beyond a clip can exceed it by any amount
+        n_cens = 0
+        for q in range(m_k):
+            if n_up[q] > 0.0:
+                cens[q] |= CENS_ABOVE
+            if n_dn[q] > 0.0:
+                cens[q] |= CENS_BELOW
+            if cens[q] != CENS_NONE:
+                n_cens += 1
+        fit = _rim_fit(u, mean, m_k, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab, cens, n_cens)
         if fit[7] >= 1e299:
             continue  # no fit: the disk takes the image's median offset
         ui, w, sg = fit[0], fit[1], fit[2]
@@ -420,8 +499,12 @@ def measure_rims(
             or (sg_hi > sg_lo and (sg <= 1.01 * sg_lo or sg >= 0.99 * sg_hi))
         ):
             continue  # the fit ran to a bound: not a face/rim/background profile
-        if max(l1, l2) - b_l <= min_step * drop:
-            out[k, 1] = 0.0  # the segment is background: the face edge is the outer one
+        if max(l1, l2) - b_l <= min_step * drop or (n_cens > 0 and w < sg):
+            # the segment is background: the face edge is the outer one; or,
+            # where the profile is saturated, a segment narrower than the blur
+            # (the face level unseen, a faint shelf there is one with a brighter
+            # edge)
+            out[k, 1] = 0.0
         else:
             out[k, 1] = w
         out[k, 4] = 0.0

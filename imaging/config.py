@@ -144,6 +144,11 @@ RIM_CUT_KEEP = 0.5
 # px, and left its radii 7 px short; 6 px every ray at 3600 dpi; ours)
 RIM_FALL_PX = 1.5  # (see above)
 RIM_FALL_MAX_SIGMAS = 1.5  # (see above)
+# an image's largest level is a saturation (of the sensor or the encoder) when
+# at least this fraction of its pixels sit exactly at it (ours: an unsaturated
+# 8-bit scan has a few pixels at its largest level, ~1e-6 of them; the bright
+# 0.3 mm bevel look of bench_detect.py has 12 % at 255)
+CLIP_PILEUP_FRACTION = 1e-4
 RIM_MIN_RAYS = 8  # fewer clean rays: the disk takes the scan's median rim offset (ours)
 RIM_SIGMA_RANGE_PX = (0.3, 4.0)  # blur σ allowed in the free fit (px; ours, wide: issue 13 ≤ 3)
 # ... up to this many mm at the scan's scale when that is more: a flatbed's optics

@@ -114,14 +114,12 @@ from imaging import config
 from imaging._pairs import drop_later_of_pairs
 from imaging._refine_kernel import OK
 from imaging.acceptance import expected_radius, population_reference, score_candidates
-from imaging.refine import refine_two_pass
+from imaging.refine import outline_image, refine_two_pass
 from imaging.scanfile import (
     as_grey,
     check_gamma,
     file_dpi,
-    linearize,
     read_scan,
-    tone_full_scale,
 )
 from imaging.sizes import resolve_sizes
 from imaging.units import check_dpi
@@ -553,9 +551,8 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     floor = config.MIN_CONTRAST_FRACTION * _range(img)
     r_exp = expected_radius(circles[:, 2], sizes)
     scale = _scan_scale(sizes)
-    full = tone_full_scale(img)
-    tone = (gamma, full, linearize(img, gamma, full))  # once: the outline fits' image
-    res, sigma = (refine_two_pass(img, sign, circles, r_exp, scale, tone) if n0
+    outline = outline_image(img, gamma)  # once per scan: the outline fits' image
+    res, sigma = (refine_two_pass(img, sign, circles, r_exp, scale, outline) if n0
                   else (np.zeros((0, 9)), None))
     ref = population_reference(res, sizes)
     score, good = score_candidates(res, circles, r_exp, sizes, ref, floor)
@@ -566,7 +563,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     holes = np.zeros((0, 3))
     if len(extra):
         r_exp2 = expected_radius(extra[:, 2], sizes)
-        res2, _ = refine_two_pass(img, sign, extra, r_exp2, scale, tone)
+        res2, _ = refine_two_pass(img, sign, extra, r_exp2, scale, outline)
         score2, good2 = score_candidates(res2, extra, r_exp2, sizes, ref, floor)
         res = np.concatenate([res, res2])
         score = np.concatenate([score, score2])
@@ -585,7 +582,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
         )
         if len(extra):
             r_exp3 = expected_radius(extra[:, 2], sizes)
-            res3, _ = refine_two_pass(img, sign, extra, r_exp3, scale, tone)
+            res3, _ = refine_two_pass(img, sign, extra, r_exp3, scale, outline)
             score3, good3 = score_candidates(
                 res3, extra, r_exp3, sizes, ref, floor, judge_contrast=False
             )

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ThreadPoolExecutor
+from typing import NamedTuple
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -20,11 +21,49 @@ from scipy.spatial import cKDTree
 from imaging import config
 from imaging._refine_kernel import OK, refine_circles
 from imaging._rim_kernel import PDF_TABLE, PHI_TABLE, RIM_FLAT, RIM_RAMP, measure_rims
-from imaging.scanfile import linearize
+from imaging.scanfile import linearize, tone_full_scale
 
-__all__ = ["refine_two_pass", "run_chunks"]
+__all__ = ["OutlineImage", "outline_image", "refine_two_pass", "run_chunks", "saturation_level"]
 
 _N_THREADS = max(1, min(4, os.cpu_count() or 1))  # refinement threads (the kernel releases the GIL)
+
+
+class OutlineImage(NamedTuple):
+    """What the outline fits see of one scan, made once per scan by :func:`outline_image`."""
+
+    #: the image linearized (:func:`imaging.scanfile.linearize`); the input itself when gamma = 1
+    image: np.ndarray
+    #: the tone curve's exponent and its full-scale level (grey levels)
+    gamma: float
+    full: float
+    #: level of ``image`` at which it saturates (:func:`saturation_level`; inf: never)
+    saturation: float
+
+
+def outline_image(img: np.ndarray, gamma: float = 1.0) -> OutlineImage:
+    """The linearized image, its tone curve and its saturation level (see :class:`OutlineImage`)."""
+    full = tone_full_scale(img)
+    lin = linearize(img, gamma, full)
+    return OutlineImage(lin, gamma, full, saturation_level(lin))
+
+
+def saturation_level(img: np.ndarray) -> float:
+    """The level at which the image saturates (grey levels of ``img``), inf when it does not.
+
+    A sensor or an encoder that saturates piles pixels up at its largest
+    level: the image's largest level is a saturation when at least
+    ``CLIP_PILEUP_FRACTION`` of the pixels sit exactly at it. A rim sample
+    touching such a pixel is a lower bound on the light, not a measure of it
+    (:func:`imaging._rim_kernel.measure_rims`): the light beyond a saturation
+    can exceed it by any amount. The black level is not treated so: light is
+    never negative, so a clip at black cuts noise only and biases a mean
+    profile by a fraction of the noise.
+    """
+    if img.size == 0:
+        return np.inf
+    hi = img.max()
+    piled = np.count_nonzero(img == hi) >= config.CLIP_PILEUP_FRACTION * img.size
+    return float(hi) if piled else np.inf
 
 
 def _refine(img, sign, circles, band, n_rays, step=config.RAY_STEP_PX):
@@ -73,7 +112,7 @@ def _refine_chunk(img, sign, c, band, n_rays, step):
     )
 
 
-def refine_two_pass(img, sign, circles, radius, px_per_mm=None, tone=(1.0, 1.0, None)):
+def refine_two_pass(img, sign, circles, radius, px_per_mm=None, outline=None):
     """Coarse pass (few rays, wide band) then fine pass (many rays, narrow band), outer edge.
 
     ``radius``: expected radius (px), scalar or one per circle. Returns the
@@ -81,9 +120,8 @@ def refine_two_pass(img, sign, circles, radius, px_per_mm=None, tone=(1.0, 1.0, 
     (None when too few disks had a clean rim). ``px_per_mm``: the scan's
     scale (None for a photo without one), which bounds the blur and the rim
     width searched in mm as well as in px.
-    ``tone`` = (gamma, full scale, the image linearized by
-    :func:`imaging.scanfile.linearize` with them): the outline is fitted on
-    the last.
+    ``outline``: the scan's :class:`OutlineImage` (None: made from ``img``,
+    linear); the outline is fitted on its image, saturated samples as bounds.
     """
     if img.dtype != np.uint8 and img.dtype != np.float32:  # two kernel specialisations only
         img = img.astype(np.float32)
@@ -96,18 +134,18 @@ def refine_two_pass(img, sign, circles, radius, px_per_mm=None, tone=(1.0, 1.0, 
     start = np.where(ok[:, None], coarse[:, :3], circles)
     band = np.where(ok, config.FINE_BAND_PX, wide)
     fine = _refine(img, sign, start, band, config.N_RAYS)
-    gamma, full, lin_img = tone
-    if gamma == 1.0:
-        return _outer_edge(img, sign, fine, radius, px_per_mm)
+    outline = outline_image(img) if outline is None else outline
+    if outline.gamma == 1.0:
+        return _outer_edge(img, sign, fine, radius, px_per_mm, outline.saturation)
     lin = fine.copy()  # the face and background levels in the same linear units
     for col in (6, 7):
-        lin[:, col] = sign * linearize(sign * fine[:, col], gamma, full)
-    out, sigma = _outer_edge(lin_img, sign, lin, radius, px_per_mm)
+        lin[:, col] = sign * linearize(sign * fine[:, col], outline.gamma, outline.full)
+    out, sigma = _outer_edge(outline.image, sign, lin, radius, px_per_mm, outline.saturation)
     out[:, 6:8] = fine[:, 6:8]  # scoring compares the stored levels
     return out, sigma
 
 
-def _outer_edge(img, sign, res, radius, px_per_mm=None):
+def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf):
     """Move each refined radius from the steepest edge to the disk's outer silhouette (px).
 
     :func:`imaging._rim_kernel.measure_rims` fits the rim per disk with the
@@ -152,6 +190,8 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None):
             res[:, 0].copy(),
             res[:, 1].copy(),
             reach,
+            -np.inf,  # the black level clips noise only (light is never negative)
+            saturation,
             sg_lo,
             sg_hi,
             mode,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from pathlib import Path
 
 import cv2
@@ -16,8 +17,10 @@ from compare.detection_table import DETECTION_COLUMNS
 from compare.packing import packing_fraction
 from compare.regions import default_scan_region, parse_region, scan_packing_fraction
 from imaging import config
+from imaging._rim_kernel import CENS_ABOVE, CENS_NONE, PDF_TABLE, PHI_TABLE, RIM_FLAT, _rim_fit
 from imaging.dense_packing import dense_packing
 from imaging.detect import detect_disks, estimate_diameter, locate_file, read_scan
+from imaging.refine import saturation_level
 from imaging.scanfile import check_gamma, linearize, tone_full_scale
 from imaging.synthetic import ScanStyle, render_scan
 from imaging.truth_match import score_detection
@@ -167,6 +170,58 @@ def test_outline_at_2400_dpi():
     _, m = _scan_and_detect(17.0, 4.0, 27, 1500, 2400, 11)
     assert m["recall"] == 1.0 and m["false"] == 0, m
     assert abs(m["dr"].mean()) <= 0.2, m["dr"].mean()
+
+
+def test_outline_of_a_saturated_bright_bevel():
+    """A polished 0.3 mm bevel brighter than the scanner's range: 12 % of the pixels at 255.
+
+    The blurred bevel→background drop is cut flat at 255, and fitted as a
+    value the cut corner reads as a dark shelf outside the rim: radii +1.37 px
+    (ρ +0.05). With the saturated samples taken as lower bounds on the light
+    (a censored fit), the mean radius is within 0.15 px of the truth.
+    """
+    style = ScanStyle(rim_profile="bright", rim_width_mm=(0.3, 0.3))
+    pk = dense_packing(46.0, 46.0, 4.0, 0.82, seed=27)
+    img, truth = render_scan(pk, (1000, 1000), dpi=600, origin_mm=(2.0, 2.0), seed=11,
+                             style=style)
+    assert (img == 255).mean() > 0.05  # the case: the scan saturates
+    m = match(detect_disks(img, 600, 4.0), truth)
+    assert m["recall"] == 1.0 and m["false"] == 0, m
+    assert abs(m["dr"].mean()) <= 0.15, m["dr"].mean()
+
+
+def test_saturation_level_needs_a_pile_up():
+    """The largest level is a saturation only when pixels pile up at it."""
+    rng = np.random.default_rng(3)
+    img = rng.normal(120.0, 20.0, (400, 400)).clip(0, 255).astype(np.uint8)
+    assert saturation_level(img) == np.inf  # a few pixels at the top of a noise tail
+    img[:40, :40] = 255  # 1 % of the image at the top level
+    assert saturation_level(img) == 255.0
+    assert saturation_level(img.astype(np.float32) / 255.0) == 1.0
+    assert saturation_level(np.zeros((0, 0))) == np.inf
+
+
+def test_censored_rim_fit_recovers_a_clipped_edge():
+    """A blurred step from 1.6 to 0 clipped at 1.0: as bounds the clipped samples give the edge.
+
+    Fitted as values (σ = 1.3 px given), the face level comes out at the clip
+    and the edge 0.2 px inside, with a spike of a segment making up the
+    corner; as lower bounds, the face level is 1.6 and the edge within 0.05 px.
+    """
+    u = np.arange(-4.0, 14.0, 0.5)
+    true = 1.6 * 0.5 * np.array([math.erfc((x - 0.0) / (1.3 * math.sqrt(2))) for x in u])
+    p = np.minimum(true, 1.0)
+    cens = np.where(p >= 1.0, CENS_ABOVE, CENS_NONE).astype(np.int64)
+    args = (u, p, len(u), 4.0, 1.3, 1.3, RIM_FLAT, 12, PHI_TABLE, PDF_TABLE)
+    as_values = _rim_fit(*args, np.zeros(len(u), np.int64), 0)
+    as_bounds = _rim_fit(*args, cens, int((cens != CENS_NONE).sum()))
+
+    def edge(fit):  # the outer end of a segment that is material, as measure_rims reads it
+        seg = max(fit[5], fit[6]) - fit[3] > 0.04 * (fit[4] - fit[3])
+        return fit[0] + (fit[1] if seg else 0.0)
+
+    assert as_values[4] < 1.1 and abs(edge(as_values)) > 0.1, as_values
+    assert abs(as_bounds[4] - 1.6) <= 0.03 and abs(edge(as_bounds)) <= 0.05, as_bounds
 
 
 def test_linearize_inverts_a_tone_curve():
