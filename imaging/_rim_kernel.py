@@ -329,7 +329,11 @@ def measure_rims(
     (ui, w, σ). The silhouette is the outermost transition from disk material
     to background: ui + w when the segment differs from the background by
     more than ``min_step`` x the face→background drop, else ui (the segment
-    is background: a rim without chamfer).
+    is background: a rim without chamfer). ``clip_lo``, ``clip_hi`` (grey
+    levels of ``img``; ∓inf: none): levels at which the image is clipped. A
+    mean-profile sample whose rays touch a clipped pixel is a bound on the
+    light, not a value (censored levels, :func:`_rim_model`), and on such a
+    profile a segment narrower than σ is no segment.
 
     Returns
     -------
