@@ -58,6 +58,21 @@ def _quantile(v, n, q):
 
 
 @njit(cache=True, inline="always")
+def _add_normal3(acc, c0, c1, c2, y):
+    """Add the row (c0, c1, c2) with datum y to 3-parameter normal equations held in
+    ``acc`` (9,): M's upper triangle m00 m01 m02 m11 m12 m22, then Mᵀy's g0 g1 g2."""
+    acc[0] += c0 * c0
+    acc[1] += c0 * c1
+    acc[2] += c0 * c2
+    acc[3] += c1 * c1
+    acc[4] += c1 * c2
+    acc[5] += c2 * c2
+    acc[6] += c0 * y
+    acc[7] += c1 * y
+    acc[8] += c2 * y
+
+
+@njit(cache=True, inline="always")
 def _solve_sym3(m00, m01, m02, m11, m12, m22, g0, g1, g2, tiny):
     """Solve M x = g for the symmetric 3x3 M by its adjugate (Cramer's rule):
     (x0, x1, x2, True), or (0, 0, 0, False) when |det M| < ``tiny``."""
@@ -78,30 +93,19 @@ def _solve_sym3(m00, m01, m02, m11, m12, m22, g0, g1, g2, tiny):
 def _fit_circle(px, py, keep, a, b, r, n_steps):
     """Gauss–Newton steps of the geometric circle fit on the kept points; returns (a, b, r, ok)."""
     n = px.shape[0]
+    acc = np.empty(9)
     for _ in range(n_steps):
-        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
-        g0 = g1 = g2 = 0.0
+        acc[:] = 0.0
         for i in range(n):
             if not keep[i]:
                 continue
             dx = px[i] - a
             dy = py[i] - b
             d = np.sqrt(dx * dx + dy * dy) + 1e-12
-            res = d - r
-            j0 = -dx / d
-            j1 = -dy / d
-            j2 = -1.0
-            m00 += j0 * j0
-            m01 += j0 * j1
-            m02 += j0 * j2
-            m11 += j1 * j1
-            m12 += j1 * j2
-            m22 += j2 * j2
-            g0 += j0 * res
-            g1 += j1 * res
-            g2 += j2 * res
+            _add_normal3(acc, -dx / d, -dy / d, -1.0, d - r)
         # solve M delta = -g (3x3 symmetric)
-        da, db, dr, ok = _solve_sym3(m00, m01, m02, m11, m12, m22, -g0, -g1, -g2, 1e-12)
+        da, db, dr, ok = _solve_sym3(acc[0], acc[1], acc[2], acc[3], acc[4], acc[5],
+                                     -acc[6], -acc[7], -acc[8], 1e-12)
         if not ok:
             return a, b, r, False
         a += da

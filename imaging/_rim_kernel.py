@@ -15,7 +15,13 @@ import math
 import numpy as np
 
 from compare.jit import njit
-from imaging._refine_kernel import _bilinear, _quantile, _segment_inside, _solve_sym3
+from imaging._refine_kernel import (
+    _add_normal3,
+    _bilinear,
+    _quantile,
+    _segment_inside,
+    _solve_sym3,
+)
 
 _PHI_Z = 6.0  # the tables span z in [-6, 6]; Φ is 0 or 1 and φ is 0 to 1e-8 beyond
 _PHI_DZ = 1.0 / 512.0  # linear interpolation error < 1e-6 (Φ'' ≤ 0.25, φ'' ≤ 0.4)
@@ -130,30 +136,19 @@ def _rim_model(u, p, m, ui, w, sg, mode, coef, tab, ptab, resid, bm, cens, n_cen
     for q in range(m):
         act[q] = cens[q] != CENS_BOTH
     rounds = _CENS_ROUNDS if n_cens > 0 else 1
+    acc = np.empty(9)
     for _ in range(rounds):
-        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
-        g0 = g1 = g2 = 0.0
+        acc[:] = 0.0
         for q in range(m):
             if not act[q]:
                 continue
-            c0 = bm[q, 0]
             if mode == RIM_FLAT:
-                c1 = bm[q, 1]
-                c2 = bm[q, 2] + bm[q, 3]
+                _add_normal3(acc, bm[q, 0], bm[q, 1], bm[q, 2] + bm[q, 3], p[q])
             else:
-                c1 = bm[q, 1] + bm[q, 2]
-                c2 = bm[q, 3]
-            m00 += c0 * c0
-            m01 += c0 * c1
-            m02 += c0 * c2
-            m11 += c1 * c1
-            m12 += c1 * c2
-            m22 += c2 * c2
-            g0 += c0 * p[q]
-            g1 += c1 * p[q]
-            g2 += c2 * p[q]
-        m22 += 1e-6 * (m00 + m11) + 1e-12
-        b_l, f_l, l2, ok = _solve_sym3(m00, m01, m02, m11, m12, m22, g0, g1, g2, 1e-30)
+                _add_normal3(acc, bm[q, 0], bm[q, 1] + bm[q, 2], bm[q, 3], p[q])
+        acc[5] += 1e-6 * (acc[0] + acc[3]) + 1e-12
+        b_l, f_l, l2, ok = _solve_sym3(acc[0], acc[1], acc[2], acc[3], acc[4], acc[5],
+                                       acc[6], acc[7], acc[8], 1e-30)
         if not ok:
             return 1e300
         coef[0] = b_l
