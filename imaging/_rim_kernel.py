@@ -174,7 +174,7 @@ def _rim_model(u, p, m, ui, w, sg, mode, coef, tab, ptab, resid, bm, cens, n_cen
 
 
 @njit(cache=True)
-def _rim_fit(u, p, m, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab, cens, n_cens):
+def _rim_fit(u, p, m, w_max, w_lo, w_hi, sg_lo, sg_hi, mode, n_iter, tab, ptab, cens, n_cens):
     """Best of four Levenberg–Marquardt starts of (ui, w, σ) of the rim model.
 
     Starts: the segment outside the steepest edge (ui = 0, w = 0.25 and 0.75
@@ -187,8 +187,9 @@ def _rim_fit(u, p, m, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab, cens, n_cens
     best = np.zeros(8)
     best[7] = 1e300
     for ui0, f in ((0.0, 0.25), (0.0, 0.75), (-0.5, 0.5)):
-        res = _rim_fit_from(u, p, m, ui0 * w_max, f * w_max, w_max, sg_lo, sg_hi, mode, n_iter,
-                            tab, ptab, cens, n_cens)
+        w0 = min(max(f * w_max, w_lo), w_hi)
+        res = _rim_fit_from(u, p, m, ui0 * w_max, w0, w_max, w_lo, w_hi, sg_lo, sg_hi, mode,
+                            n_iter, tab, ptab, cens, n_cens)
         # a flat segment that starts more than 2 px inside the steepest edge must be
         # brighter than the face (a bevel catching the lamp); a darker one is a
         # blurred or uneven face edge, not a rim
@@ -200,17 +201,19 @@ def _rim_fit(u, p, m, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab, cens, n_cens
 
 
 @njit(cache=True)
-def _rim_fit_from(u, p, m, ui0, w0, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab, cens,
-                  n_cens):
+def _rim_fit_from(u, p, m, ui0, w0, w_max, w_lo, w_hi, sg_lo, sg_hi, mode, n_iter, tab, ptab,
+                  cens, n_cens):
     """Least-squares (ui, w, σ) of the rim model by Levenberg–Marquardt from (ui0, w0).
 
-    σ is held fixed when ``sg_lo == sg_hi`` (the image's measured blur).
+    w ∈ [w_lo, w_hi] and σ ∈ [sg_lo, sg_hi]; each is held fixed when its
+    bounds are equal (σ: the image's measured blur; w: a disk's width
+    measured on its whole rim).
     Returns the array (ui, w, σ, B, F, L1, L2, SS).
     """
     coef = np.zeros(4)
     x = np.array([ui0, w0, min(max(1.0, sg_lo), sg_hi)])
-    lo = np.array([-2.0 - w_max, 0.0, sg_lo])
-    hi = np.array([2.0, w_max, sg_hi])
+    lo = np.array([-2.0 - w_max, w_lo, sg_lo])
+    hi = np.array([2.0, w_hi, sg_hi])
     r0 = np.empty(m)
     rt = np.empty(m)
     bm = np.empty((m, 4))
@@ -218,13 +221,13 @@ def _rim_fit_from(u, p, m, ui0, w0, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab
     lam = 1e-2
     h = 1e-3
     jac = np.empty((m, 3))
-    fixed = hi[2] <= lo[2]
+    fixed = hi <= lo
     for _ in range(n_iter):
         _rim_model(u, p, m, x[0], x[1], x[2], mode, coef, tab, ptab, r0, bm, cens, n_cens)
         for t in range(3):
-            if t == 2 and fixed:
+            if fixed[t]:
                 for q in range(m):
-                    jac[q, 2] = 0.0
+                    jac[q, t] = 0.0
                 continue
             xt = x.copy()
             # one-sided differences pointing into the box (w at its lower bound 0)
@@ -235,8 +238,9 @@ def _rim_fit_from(u, p, m, ui0, w0, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab
                 jac[q, t] = (rt[q] - r0[q]) / ht
         jtj = jac.T @ jac
         jtr = jac.T @ r0
-        if fixed:
-            jtj[2, 2] = 1.0
+        for t in range(3):
+            if fixed[t]:
+                jtj[t, t] = 1.0
         improved = False
         step_len = 0.0
         for _try in range(6):
@@ -292,6 +296,9 @@ def measure_rims(
     nb_reach,
     clip_lo,
     clip_hi,
+    th_lo,
+    th_hi,
+    w_fix,
     sg_lo,
     sg_hi,
     mode,
@@ -328,7 +335,11 @@ def measure_rims(
     levels of ``img``; ∓inf: none): levels at which the image is clipped. A
     mean-profile sample whose rays touch a clipped pixel is a bound on the
     light, not a value (censored levels, :func:`_rim_model`), and on such a
-    profile a segment narrower than σ is no segment.
+    profile a segment narrower than σ is no segment. Only rays at angles θ ∈
+    [``th_lo``, ``th_hi``) (radians, from +x towards +y) are used: [0, 2π)
+    for the whole rim, less for one sector of it. ``w_fix`` (N,) px: a
+    disk's segment width held fixed (its whole rim's, for a sector; the
+    silhouette is then ui + w_fix), NaN where it is fitted.
 
     Returns
     -------
@@ -366,8 +377,11 @@ def measure_rims(
         n_v = 0
         for j in range(n_rays):
             use[j] = False
-            c = np.cos(2.0 * np.pi * (j + 0.25) / n_rays)
-            sn = np.sin(2.0 * np.pi * (j + 0.25) / n_rays)
+            theta = 2.0 * np.pi * (j + 0.25) / n_rays
+            if theta < th_lo or theta >= th_hi:
+                continue  # outside the sector asked for
+            c = np.cos(theta)
+            sn = np.sin(theta)
             s0 = r_in[k] + u[0]
             s1 = r_in[k] + u[m - 1]
             xa = xc[k] + s0 * c
@@ -477,7 +491,11 @@ def measure_rims(
                 cens[q] |= CENS_BELOW
             if cens[q] != CENS_NONE:
                 n_cens += 1
-        fit = _rim_fit(u, mean, m_k, w_max, sg_lo, sg_hi, mode, n_iter, tab, ptab, cens, n_cens)
+        w_free = np.isnan(w_fix[k])
+        w_lo = 0.0 if w_free else w_fix[k]
+        w_hi = w_max if w_free else w_fix[k]
+        fit = _rim_fit(u, mean, m_k, w_max, w_lo, w_hi, sg_lo, sg_hi, mode, n_iter, tab, ptab,
+                       cens, n_cens)
         if fit[7] >= 1e299:
             continue  # no fit: the disk takes the image's median offset
         ui, w, sg = fit[0], fit[1], fit[2]
@@ -494,11 +512,13 @@ def measure_rims(
         if (
             ui > 1.9
             or ui < -1.9 - w_max
-            or w > 0.95 * w_max
+            or (w_free and w > 0.95 * w_max)
             or (sg_hi > sg_lo and (sg <= 1.01 * sg_lo or sg >= 0.99 * sg_hi))
         ):
             continue  # the fit ran to a bound: not a face/rim/background profile
-        if max(l1, l2) - b_l <= min_step * drop or (n_cens > 0 and w < sg):
+        if not w_free:
+            out[k, 1] = w  # the silhouette as the whole rim's fit placed it
+        elif max(l1, l2) - b_l <= min_step * drop or (n_cens > 0 and w < sg):
             # the segment is background: the face edge is the outer one; or,
             # where the profile is saturated, a segment narrower than the blur
             # (the face level unseen, a faint shelf there is one with a brighter

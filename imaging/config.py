@@ -149,6 +149,13 @@ RIM_FALL_MAX_SIGMAS = 1.5  # (see above)
 # 8-bit scan has a few pixels at its largest level, ~1e-6 of them; the bright
 # 0.3 mm bevel look of bench_detect.py has 12 % at 255)
 CLIP_PILEUP_FRACTION = 1e-4
+# the image's common centre error (imaging.refine._common_centre_shift): the
+# silhouette is measured in sectors of the sample disks' rims (ours: 8 resolve
+# a first harmonic with 4 to spare; 32 rays per sector, most rims losing half
+# to their touching neighbours), a disk counting when half its sectors fit
+RIM_SECTORS = 8  # sectors of each sample rim
+RIM_SECTOR_RAYS = 256  # rays per disk over the whole circle (32 per sector)
+RIM_SECTOR_MIN = 4  # sectors a disk needs fitted
 RIM_MIN_RAYS = 8  # fewer clean rays: the disk takes the scan's median rim offset (ours)
 RIM_SIGMA_RANGE_PX = (0.3, 4.0)  # blur σ allowed in the free fit (px; ours, wide: issue 13 ≤ 3)
 # ... up to this many mm at the scan's scale when that is more: a flatbed's optics

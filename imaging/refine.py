@@ -165,8 +165,10 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf):
         sg_max = max(sg_max, config.RIM_SIGMA_MAX_MM * px_per_mm)
     sg_range = (config.RIM_SIGMA_RANGE_PX[0], float(sg_max))
 
-    def run(sel, sg_lo, sg_hi, mode, inside, nb=None):
+    def run(sel, sg_lo, sg_hi, mode, inside, nb=None, sector=(0.0, 2.0 * np.pi),
+            n_rays=config.RIM_RAYS, w_fix=None):
         sel_idx = np.arange(len(res))[sel]
+        w_fix = np.full(len(sel_idx), np.nan) if w_fix is None else w_fix
         ptr, nbi, reach = _neighbour_lists(res, ok, sel_idx, nb, w_max + config.RIM_TAIL_PX)
         return measure_rims(
             img,
@@ -176,7 +178,7 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf):
             res[sel, 2].copy(),
             res[sel, 6].copy(),
             ok[sel].copy(),
-            config.RIM_RAYS,
+            n_rays,
             config.RIM_STEP_PX,
             inside,
             w_max,
@@ -192,6 +194,9 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf):
             reach,
             -np.inf,  # the black level clips noise only (light is never negative)
             saturation,
+            sector[0],
+            sector[1],
+            w_fix,
             sg_lo,
             sg_hi,
             mode,
@@ -250,6 +255,22 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf):
             if again is not None:
                 mode, sigma, clear = again
                 nb = res[:, 2] + delta + config.RIM_NEIGHBOUR_SIGMAS * sigma
+    # 2b. the image's common centre error: a flatbed's lamp lights every rim
+    #     from the same side, which moves the steepest edges, and so the fitted
+    #     centres, the same way (:func:`_common_centre_shift`); each sample
+    #     disk's sectors keep the segment width its whole rim was given. Flat
+    #     segments only: a flat ring stays flat under any lamp, only its level
+    #     changes, but a ramp's shade depends on its slope towards the lamp, so
+    #     its sectors differ in shape (measured: a 0.3 mm ramp's centres went
+    #     0.80 -> 1.14 px RMSE)
+    shift = None
+    if mode == RIM_FLAT:
+        whole = run(sample, sigma, sigma, mode, inside, nb)
+        sub, w_fix = sample[whole[:, 4] == 0], whole[whole[:, 4] == 0, 1].copy()
+        shift = _common_centre_shift(
+            lambda th: run(sub, sigma, sigma, mode, inside, nb, th, config.RIM_SECTOR_RAYS,
+                           w_fix)
+        )
     # 3. every disk with that σ and that rim family
     rim = run_chunks(lambda sl: run(sl, sigma, sigma, mode, inside, nb), len(res))
     fitted = ok & (rim[:, 4] == 0)
@@ -260,7 +281,55 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf):
     fallback = float(np.median(offset[fitted])) if fitted.any() else 0.0
     res = res.copy()
     res[ok, 2] += np.where(fitted[ok], offset[ok], fallback)
+    if shift is not None:  # after the radii: the mean radius does not move with the centre
+        res[ok, 0] += shift[0]
+        res[ok, 1] += shift[1]
     return res, sigma
+
+
+def _common_centre_shift(fit_sector):
+    """The centre correction (dx, dy) px common to the image's disks, or None if not measured.
+
+    ``fit_sector((θ_lo, θ_hi))`` runs :func:`imaging._rim_kernel.measure_rims`
+    on the sample disks with the rays of that sector only. With a centre
+    off by c, the silhouette lies δ_k − c·n(θ) beyond the steepest-edge
+    circle in direction n(θ): the silhouette offsets of RIM_SECTORS sectors
+    are fitted with one offset per disk (its rim width is its own) plus a
+    first harmonic common to all disks (least squares within disks, offsets
+    beyond 3 MAD of the residuals dropped once), whose coefficients are −c.
+    Disks need RIM_SECTOR_MIN sectors fitted; None when fewer than
+    RIM_MIN_DISKS have them.
+    """
+    n_sec = config.RIM_SECTORS
+    edges = np.linspace(0.0, 2.0 * np.pi, n_sec + 1)
+    theta = 0.5 * (edges[:-1] + edges[1:])
+    with ThreadPoolExecutor(_N_THREADS) as pool:  # the kernel releases the GIL
+        outs = list(pool.map(fit_sector, [(float(edges[s]), float(edges[s + 1]))
+                                          for s in range(n_sec)]))
+    d = np.column_stack([np.where(o[:, 4] == 0, o[:, 0] + o[:, 1], np.nan) for o in outs])
+    have = np.isfinite(d)
+    use = have.sum(axis=1) >= config.RIM_SECTOR_MIN
+    if use.sum() < config.RIM_MIN_DISKS:
+        return None
+    d, have = d[use], have[use]
+    basis = np.stack([np.cos(theta), np.sin(theta)], axis=1)  # (sectors, 2)
+    keep = have.copy()
+    for _ in range(2):  # fit, drop the outliers once, fit again
+        w = keep.astype(float)
+        n_k = w.sum(axis=1, keepdims=True)
+        dm = np.where(keep, d, 0.0).sum(axis=1, keepdims=True) / n_k
+        bm = w @ basis / n_k  # each disk's mean of the basis over its sectors
+        y = (d - dm)[keep]
+        x = (basis[None, :, :] - bm[:, None, :])[keep]
+        coef, *_ = np.linalg.lstsq(x, y, rcond=None)
+        resid = np.where(keep, d - dm - (basis[None, :, :] - bm[:, None, :]) @ coef, 0.0)
+        mad = 1.4826 * np.median(np.abs(resid[keep]))
+        keep = keep & (np.abs(resid) <= config.MAD_CUT * max(mad, 1e-6))
+        ok = keep.sum(axis=1) >= config.RIM_SECTOR_MIN
+        if ok.sum() < config.RIM_MIN_DISKS:
+            return None
+        d, keep = d[ok], keep[ok]
+    return float(coef[0]), float(coef[1])
 
 
 def _neighbour_lists(res, ok, sel_idx, reach, window):

@@ -20,7 +20,7 @@ from imaging import config
 from imaging._rim_kernel import CENS_ABOVE, CENS_NONE, PDF_TABLE, PHI_TABLE, RIM_FLAT, _rim_fit
 from imaging.dense_packing import dense_packing
 from imaging.detect import detect_disks, estimate_diameter, locate_file, read_scan
-from imaging.refine import saturation_level
+from imaging.refine import _common_centre_shift, saturation_level
 from imaging.scanfile import check_gamma, linearize, tone_full_scale
 from imaging.synthetic import ScanStyle, render_scan
 from imaging.truth_match import score_detection
@@ -190,6 +190,47 @@ def test_outline_of_a_saturated_bright_bevel():
     assert abs(m["dr"].mean()) <= 0.15, m["dr"].mean()
 
 
+def test_common_centre_shift_recovers_the_lamp_offset():
+    """Sector silhouettes δ_k − c·n(θ) of disks with their own widths δ_k: the fit returns −c.
+
+    Noise 0.05 px, a fifth of the disk-sectors unfitted, two wild fits.
+    """
+    rng = np.random.default_rng(5)
+    c = np.array([0.06, -0.04])  # px: the centres' common error
+    n_disks = 60
+    delta = rng.uniform(1.0, 4.0, n_disks)  # each disk's own rim width (px)
+
+    def fit_sector(th):
+        theta = 0.5 * (th[0] + th[1])
+        out = np.zeros((n_disks, 8))
+        out[:, 0] = delta - c @ [np.cos(theta), np.sin(theta)] + rng.normal(0, 0.05, n_disks)
+        out[:, 4] = rng.random(n_disks) < 0.2  # status 1: not fitted
+        out[:2, 0] += 5.0  # wild fits
+        return out
+
+    shift = _common_centre_shift(fit_sector)
+    assert shift is not None
+    assert np.allclose(shift, -c, atol=0.01), shift
+    # too few disks with enough sectors: no measure
+    assert _common_centre_shift(lambda th: np.column_stack([np.zeros((3, 4)), np.ones(3),
+                                                            np.zeros((3, 3))])) is None
+
+
+def test_lamp_offset_removed_from_flat_rim_centres():
+    """A one-sided lamp brightens the flat chamfer ring on one side of every disk.
+
+    The steepest edges move there, and every fitted centre by the same
+    0.06 px towards the lamp; measured on the sample disks' rims in sectors,
+    that common error is taken out: the mean centre error is under 0.02 px
+    and the centre RMSE under 0.05 px.
+    """
+    _, m = _scan_and_detect(46.0, 4.0, 29, 1000, 600, 13, ScanStyle(rim_width_mm=(0.1, 0.1)),
+                            origin=2.0)
+    assert m["recall"] == 1.0 and m["false"] == 0, m
+    assert np.hypot(m["dx"].mean(), m["dy"].mean()) < 0.02, (m["dx"].mean(), m["dy"].mean())
+    assert np.sqrt(np.mean(m["dx"] ** 2 + m["dy"] ** 2)) < 0.05
+
+
 def test_saturation_level_needs_a_pile_up():
     """The largest level is a saturation only when pixels pile up at it."""
     rng = np.random.default_rng(3)
@@ -212,7 +253,7 @@ def test_censored_rim_fit_recovers_a_clipped_edge():
     true = 1.6 * 0.5 * np.array([math.erfc((x - 0.0) / (1.3 * math.sqrt(2))) for x in u])
     p = np.minimum(true, 1.0)
     cens = np.where(p >= 1.0, CENS_ABOVE, CENS_NONE).astype(np.int64)
-    args = (u, p, len(u), 4.0, 1.3, 1.3, RIM_FLAT, 12, PHI_TABLE, PDF_TABLE)
+    args = (u, p, len(u), 4.0, 0.0, 4.0, 1.3, 1.3, RIM_FLAT, 12, PHI_TABLE, PDF_TABLE)
     as_values = _rim_fit(*args, np.zeros(len(u), np.int64), 0)
     as_bounds = _rim_fit(*args, cens, int((cens != CENS_NONE).sum()))
 
