@@ -70,24 +70,7 @@ def _refine(img, sign, circles, band, n_rays, step=config.RAY_STEP_PX):
     """Run the refinement kernel over all circles, split across threads (the kernel is nogil)."""
     c = np.ascontiguousarray(circles, dtype=np.float64)
     band = np.ascontiguousarray(band, dtype=np.float64)
-    n = len(c)
-    n_chunks = max(1, min(_N_THREADS, n // 64))
-    bounds = np.linspace(0, n, n_chunks + 1).astype(int)
-    if n_chunks == 1:
-        return _refine_chunk(img, sign, c, band, n_rays, step)
-    with ThreadPoolExecutor(n_chunks) as pool:
-        parts = pool.map(
-            lambda k: _refine_chunk(
-                img,
-                sign,
-                c[bounds[k] : bounds[k + 1]],
-                band[bounds[k] : bounds[k + 1]],
-                n_rays,
-                step,
-            ),
-            range(n_chunks),
-        )
-        return np.concatenate(list(parts))
+    return run_chunks(lambda sl: _refine_chunk(img, sign, c[sl], band[sl], n_rays, step), len(c))
 
 
 def _refine_chunk(img, sign, c, band, n_rays, step):
