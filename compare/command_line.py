@@ -15,7 +15,8 @@ code  when
 2     a usage error: a bad option value or input (the sentence names the
       value and what was expected)
 130   Ctrl-C (SIGINT) or SIGTERM (a scheduler or ``kill`` stopping the
-      job): the sentence says what was kept and how to resume
+      job), also when it makes library code fail on its way out: the
+      sentence says what was kept and how to resume
 ===== ==================================================================
 
 A closed output pipe (``detect ... | head -1``) ends the command quietly with
@@ -324,8 +325,7 @@ def run_command(prog: str, body: Callable[[Command, Sequence[str] | None], int],
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:
-        print(f"\n{prog}: interrupted; {cmd.on_interrupt}.", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return _interrupted(cmd)
     except BrokenPipeError:
         # the reader of stdout went away: say nothing more, leave quietly
         with contextlib.suppress(OSError):
@@ -342,14 +342,37 @@ def run_command(prog: str, body: Callable[[Command, Sequence[str] | None], int],
             print(f"{prog}: error: cannot write{where}: {reason}; {cmd.on_interrupt}.",
                   file=sys.stderr)
             return EXIT_FAILED
-        return _internal(cmd, exc)
+        return _interrupted(cmd) if _raised_by_interrupt(exc) else _internal(cmd, exc)
     except Exception as exc:  # the policy: never a bare traceback
-        return _internal(cmd, exc)
+        return _interrupted(cmd) if _raised_by_interrupt(exc) else _internal(cmd, exc)
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
         if argv is None:
             _ignore_late_signals()
+
+
+def _interrupted(cmd: Command) -> int:
+    print(f"\n{cmd.prog}: interrupted; {cmd.on_interrupt}.", file=sys.stderr)
+    return EXIT_INTERRUPTED
+
+
+def _raised_by_interrupt(exc: BaseException) -> bool:
+    """True when ``exc`` was raised while a Ctrl-C or SIGTERM was being handled.
+
+    An interrupt can land inside library code that then fails on its way out:
+    ``threading.Condition.wait`` interrupted while it re-takes its lock raises
+    "release unlocked lock" from the KeyboardInterrupt (seen in a Dask
+    ensemble's ``gather``). That is still the interrupt, not an internal error.
+    """
+    seen = set()
+    e = exc.__context__ or exc.__cause__
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__context__ or e.__cause__
+    return False
 
 
 def _ignore_late_signals() -> None:

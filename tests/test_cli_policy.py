@@ -359,6 +359,29 @@ def test_a_signal_after_the_exit_code_is_decided_changes_nothing(argv):
         assert done.returncode != 0
 
 
+def test_an_error_raised_while_an_interrupt_unwinds_is_the_interrupt(capsys, tmp_path):
+    """Ctrl-C inside threading.Condition.wait can surface as "release unlocked lock"
+    raised from the KeyboardInterrupt (a Dask gather): exit 130 with the interrupt's
+    sentence, not an internal error; the same error raised from another one stays an
+    internal error (exit 1)."""
+
+    def raised_while(handled):
+        def body(cmd, argv):
+            cmd.out = tmp_path  # where an internal error's traceback goes
+            cmd.on_interrupt = "the checkpoints are kept"
+            try:
+                raise handled
+            except BaseException:
+                raise RuntimeError("release unlocked lock")  # noqa: B904 (the case itself)
+        return body
+
+    assert run_command("simulate", raised_while(ValueError("x")), ["x"]) == 1
+    assert "internal error" in capsys.readouterr().err
+    assert run_command("simulate", raised_while(KeyboardInterrupt()), ["x"]) == 130
+    err = capsys.readouterr().err
+    assert "simulate: interrupted; the checkpoints are kept." in err and "internal" not in err
+
+
 def test_ctrl_c_stops_the_dask_workers_and_keeps_the_checkpoints(tmp_path):
     for attempt in range(3):  # a Ctrl-C that lands after the last file is drawn again
         out = tmp_path / f"ens{attempt}"
