@@ -137,7 +137,7 @@ def _rim_model(u, p, m, ui, w, sg, mode, coef, tab, ptab, resid, bm, cens, n_cen
         act[q] = cens[q] != CENS_BOTH
     rounds = _CENS_ROUNDS if n_cens > 0 else 1
     acc = np.empty(9)
-    for _ in range(rounds):
+    for rnd in range(rounds):
         acc[:] = 0.0
         for q in range(m):
             if not act[q]:
@@ -150,6 +150,10 @@ def _rim_model(u, p, m, ui, w, sg, mode, coef, tab, ptab, resid, bm, cens, n_cen
         b_l, f_l, l2, ok = _solve_sym3(acc[0], acc[1], acc[2], acc[3], acc[4], acc[5],
                                        acc[6], acc[7], acc[8], 1e-30)
         if not ok:
+            if rnd > 0:
+                break  # the bounds left a level undetermined: keep the last solution
+            for q in range(m):
+                resid[q] = p[q]  # finite, for the caller's finite differences
             return 1e300
         coef[0] = b_l
         coef[1] = f_l
@@ -238,6 +242,8 @@ def _rim_fit_from(u, p, m, ui0, w0, w_max, w_lo, w_hi, sg_lo, sg_hi, mode, n_ite
                 jac[q, t] = (rt[q] - r0[q]) / ht
         jtj = jac.T @ jac
         jtr = jac.T @ r0
+        if not (np.all(np.isfinite(jtj)) and np.all(np.isfinite(jtr))):
+            break  # a model that cannot be evaluated here: keep the last point
         for t in range(3):
             if fixed[t]:
                 jtj[t, t] = 1.0

@@ -17,7 +17,15 @@ from compare.detection_table import DETECTION_COLUMNS
 from compare.packing import packing_fraction
 from compare.regions import default_scan_region, parse_region, scan_packing_fraction
 from imaging import config
-from imaging._rim_kernel import CENS_ABOVE, CENS_NONE, PDF_TABLE, PHI_TABLE, RIM_FLAT, _rim_fit
+from imaging._rim_kernel import (
+    CENS_ABOVE,
+    CENS_NONE,
+    PDF_TABLE,
+    PHI_TABLE,
+    RIM_FLAT,
+    _rim_fit,
+    _rim_model,
+)
 from imaging.dense_packing import dense_packing
 from imaging.detect import detect_disks, estimate_diameter, locate_file, read_scan
 from imaging.refine import _common_centre_shift, saturation_level
@@ -188,6 +196,22 @@ def test_outline_of_a_saturated_bright_bevel():
     m = match(detect_disks(img, 600, 4.0), truth)
     assert m["recall"] == 1.0 and m["false"] == 0, m
     assert abs(m["dr"].mean()) <= 0.15, m["dr"].mean()
+
+
+def test_rim_model_without_a_solution_leaves_finite_residuals():
+    """The segment pushed so far inside the window that the face level has no sample.
+
+    The level solve is singular there; the residuals it leaves are what the
+    Levenberg–Marquardt's finite differences read next. Left unwritten, they
+    were whatever the memory held, and once in CI a NaN that made
+    numpy.linalg.solve raise inside the outline fit.
+    """
+    u = np.arange(-4.0, 12.0, 0.5)
+    p = np.where(u < 0.0, 200.0, 20.0)
+    resid = np.full(len(u), np.nan)
+    ss = _rim_model(u, p, len(u), -9.8, 0.0, 0.3, RIM_FLAT, np.zeros(4), PHI_TABLE, PDF_TABLE,
+                    resid, np.empty((len(u), 4)), np.zeros(len(u), np.int64), 0)
+    assert ss >= 1e299 and np.all(np.isfinite(resid))
 
 
 def test_common_centre_shift_recovers_the_lamp_offset():
