@@ -167,7 +167,7 @@ def _looks():
     for p in ("flat", "ramp", "bright", "none"):
         out.append(("rim profile", p, replace(base, rim_profile=p)))
     for prof in ("flat", "ramp", "bright"):
-        for w in (0.05, 0.1, 0.2, 0.3):
+        for w in (0.05, 0.1, 0.15, 0.2, 0.3):
             out.append((f"rim width {prof}", f"{w} mm",
                         replace(base, rim_profile=prof, rim_width_mm=(w, w))))
     for t in ("rings", "brushed", "plain"):
