@@ -563,7 +563,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     holes = np.zeros((0, 3))
     if len(extra):
         r_exp2 = expected_radius(extra[:, 2], sizes)
-        res2, _ = refine_two_pass(img, sign, extra, r_exp2, scale, outline)
+        res2, extra = _refine_candidates(img, sign, extra, r_exp2, scale, outline)
         score2, good2 = score_candidates(res2, extra, r_exp2, sizes, ref, floor)
         res = np.concatenate([res, res2])
         score = np.concatenate([score, score2])
@@ -582,7 +582,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
         )
         if len(extra):
             r_exp3 = expected_radius(extra[:, 2], sizes)
-            res3, _ = refine_two_pass(img, sign, extra, r_exp3, scale, outline)
+            res3, extra = _refine_candidates(img, sign, extra, r_exp3, scale, outline)
             score3, good3 = score_candidates(
                 res3, extra, r_exp3, sizes, ref, floor, judge_contrast=False
             )
@@ -626,6 +626,35 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
         dist, j = cKDTree(df[["x_px", "y_px"]].to_numpy()).query(holes[:, :2])
         holes = holes[dist > df["r_px"].to_numpy()[j]]
     return df, n0 - len(df), measured, holes
+
+
+def _refine_candidates(img, sign, circles, radius, scale, outline):
+    """Refine fill-in or second-pass candidates (N, 3): (kernel output (N, 9), circles (N, 3)).
+
+    Their centres come from regions, not from circles, and can be many px off:
+    the coarse pass still finds the disk, but the fine pass, searching
+    ±FINE_BAND_PX about the coarse circle, then keeps too few rays and sees
+    its neighbours' light as the background (a disk in plain view scored 0.10
+    and was missed so). A candidate whose refined centre moved more than half
+    the fine band is refined once more from where it went; when that second
+    refinement stays there (within half the band), its start replaces the
+    candidate as the circle the acceptance's "moved from the first pass" test
+    measures from (the region's centre is no circle's).
+    """
+    res, _ = refine_two_pass(img, sign, circles, radius, scale, outline)
+    moved = np.hypot(res[:, 0] - circles[:, 0], res[:, 1] - circles[:, 1])
+    again = np.flatnonzero((res[:, 8] == OK) & (moved > 0.5 * config.FINE_BAND_PX))
+    if not len(again):
+        return res, circles
+    start = np.column_stack([res[again, :2], circles[again, 2]])
+    res2, _ = refine_two_pass(img, sign, start, np.broadcast_to(radius, len(res))[again], scale,
+                              outline)
+    stays = (res2[:, 8] == OK) & (
+        np.hypot(res2[:, 0] - start[:, 0], res2[:, 1] - start[:, 1]) <= 0.5 * config.FINE_BAND_PX)
+    res, circles = res.copy(), circles.copy()
+    res[again[stays]] = res2[stays]
+    circles[again[stays]] = start[stays]
+    return res, circles
 
 
 def _uncovered_blobs(shape, small, sign, accepted, sizes):

@@ -255,6 +255,24 @@ def test_lamp_offset_removed_from_flat_rim_centres():
     assert np.sqrt(np.mean(m["dx"] ** 2 + m["dy"] ** 2)) < 0.05
 
 
+def test_a_candidate_far_from_its_disk_is_refined_again():
+    """A disk in plain view between six touching neighbours that no pass's circle hit.
+
+    The Hough pass missed it and the second pass's candidate (the deepest
+    point of its disk-material region) lay 18 px from its centre: refined
+    from there it reached the disk, but kept 22 of 128 rays, took its
+    neighbours' light for the background and scored 0.10. Refined once more
+    from where it went, it keeps 56 rays and scores 0.79: recall 1.0.
+    """
+    px_per_mm = 600 / 25.4
+    pk = dense_packing(1500 / px_per_mm + 8.0, 1500 / px_per_mm + 8.0, 4.0, 0.82, seed=3)
+    style = ScanStyle(rim_profile="bright", rim_width_mm=(0.05, 0.05))
+    img, truth = render_scan(pk, (1500, 1500), dpi=600, origin_mm=(4.0, 4.0), seed=4,
+                             style=style)
+    m = match(detect_disks(img, 600, 4.0), truth)
+    assert m["recall"] == 1.0 and m["false"] == 0, m
+
+
 def test_saturation_level_needs_a_pile_up():
     """The largest level is a saturation only when pixels pile up at it."""
     rng = np.random.default_rng(3)
