@@ -80,17 +80,19 @@ Pipeline
    segment) when the segment differs from the background by 4 % of the drop,
    else r + ui (no chamfer), plus σ²/2r (a blurred circle's level crossings
    lie that far inside it). The segment is measured per disk, not assumed;
-   disks with too few clean rays take the image's median offset. The centre
-   stays that of step 3.
+   disks with too few clean rays take the image's median offset. Samples
+   touching a saturated pixel are bounds on the light, not values (a censored
+   fit). On a flat-family image the centres then move by the image's common
+   centre error (the lamp's), measured on the sample's rims in 8 sectors
+   (:mod:`imaging.refine`).
 
 Accuracy (``benchmarks/bench_detect.py``, default realism): centre RMSE
-~0.032 px (a common offset of ~0.02 px towards the lamp: the brighter
-lamp-side ring pulls the face edge slightly), radius bias ~+0.002 px (ρ bias
-−0.0002); without a chamfer 0.023 px and ~0.01 px. Not yet right (see spec
-§9.1): a rim narrower than about twice the blur (0.05 mm flat ring −0.43 px,
-0.05-0.1 mm ramp −0.44 to −0.97 px, blur σ = 3 px −1.3 px: a single blurred
-step with a larger σ fits it as well), a ramp of 0.1-0.2 mm (+0.2 px) and a
-bright bevel as wide as the profile window (0.3 mm: +1.3 px).
+~0.028 px, radius bias ~+0.002 px (ρ bias −0.0002); without a chamfer
+0.024 px and ~0.01 px. Not yet right (see spec §9.1): a rim narrower than
+about twice the blur (0.05 mm flat ring −0.47 px, 0.05-0.1 mm ramp −0.44 to
+−0.97 px, blur σ = 3 px −1.4 px: a single blurred step with a larger σ fits
+it as well), a 0.15 mm ramp (−1.44 px: read as one blurred step) and a ramp
+of 0.1-0.2 mm per disk (+0.2 px).
 
 Disks are bright on a dark background in the experiment's scans (see
 :mod:`imaging.synthetic`), but the polarity is measured, not assumed: the
