@@ -238,24 +238,24 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf):
             if again is not None:
                 mode, sigma, clear = again
                 nb = res[:, 2] + delta + config.RIM_NEIGHBOUR_SIGMAS * sigma
-    # 2b. the image's common centre error: a flatbed's lamp lights every rim
+    # 3. every disk with that σ and that rim family
+    rim = run_chunks(lambda sl: run(sl, sigma, sigma, mode, inside, nb), len(res))
+    # 3b. the image's common centre error: a flatbed's lamp lights every rim
     #     from the same side, which moves the steepest edges, and so the fitted
     #     centres, the same way (:func:`_common_centre_shift`); each sample
-    #     disk's sectors keep the segment width its whole rim was given. Flat
-    #     segments only: a flat ring stays flat under any lamp, only its level
-    #     changes, but a ramp's shade depends on its slope towards the lamp, so
-    #     its sectors differ in shape (measured: a 0.3 mm ramp's centres went
-    #     0.80 -> 1.14 px RMSE)
+    #     disk's sectors keep the segment width its whole rim was given (just
+    #     above). Flat segments only: a flat ring stays flat under any lamp,
+    #     only its level changes, but a ramp's shade depends on its slope
+    #     towards the lamp, so its sectors differ in shape (measured: a 0.3 mm
+    #     ramp's centres went 0.80 -> 1.14 px RMSE)
     shift = None
     if mode == RIM_FLAT:
-        whole = run(sample, sigma, sigma, mode, inside, nb)
+        whole = rim[sample]
         sub, w_fix = sample[whole[:, 4] == 0], whole[whole[:, 4] == 0, 1].copy()
         shift = _common_centre_shift(
             lambda th: run(sub, sigma, sigma, mode, inside, nb, th, config.RIM_SECTOR_RAYS,
                            w_fix)
         )
-    # 3. every disk with that σ and that rim family
-    rim = run_chunks(lambda sl: run(sl, sigma, sigma, mode, inside, nb), len(res))
     fitted = ok & (rim[:, 4] == 0)
     offset = rim[:, 0] + rim[:, 1]
     # a blurred circle's level crossings lie σ²/2r inside its edge (the 1-D
