@@ -363,6 +363,7 @@ def measure_rims(
         u[q] = -inside_px + q * step
     n_tail = max(1, int(0.5 * tail_px / step))
     prof = np.empty((n_rays, m))
+    clipped = clip_hi < np.inf or clip_lo > -np.inf  # else no sample is looked at for it
     clip_up = np.zeros((n_rays, m))  # clipped share of each sample, in units of sign * image
     clip_dn = np.zeros((n_rays, m))
     cens = np.empty(m, dtype=np.int64)
@@ -421,9 +422,11 @@ def measure_rims(
                 s = r_in[k] + u[q]
                 v = sign * _bilinear(img, xc[k] + s * c, yc[k] + s * sn)
                 prof[j, q] = v
-                w_hi, w_lo = _clip_weights(img, xc[k] + s * c, yc[k] + s * sn, clip_lo, clip_hi)
-                clip_up[j, q] = w_hi if sign > 0 else w_lo
-                clip_dn[j, q] = w_lo if sign > 0 else w_hi
+                if clipped:
+                    w_hi, w_lo = _clip_weights(img, xc[k] + s * c, yc[k] + s * sn, clip_lo,
+                                               clip_hi)
+                    clip_up[j, q] = w_hi if sign > 0 else w_lo
+                    clip_dn[j, q] = w_lo if sign > 0 else w_hi
                 if q >= last - n_tail:
                     acc += v
             tail[j] = acc / n_tail
