@@ -4,6 +4,7 @@ Usage::
 
     detect scans/*.png [--dpi 600] [--diameter-mm 4 | --diameter-px 94] [--out DIR]
                        [--region x0,x1,y0,y1] [--polarity auto] [--gamma 1]
+                       [--outline auto|rim]
 
 ``--dpi`` defaults to the resolution in each file's header (scanners record
 it; a camera photo's tag is no scale), else 600 dpi, or no scale at all when
@@ -163,6 +164,15 @@ def build_parser() -> argparse.ArgumentParser:
         "scanner drivers and cameras (the outline fit assumes linear intensity)",
     )
     p.add_argument(
+        "--outline",
+        choices=("auto", "rim"),
+        default="auto",
+        help="where the radii come from: each disk's rim profile (rim), or, where the packing's "
+        "touching pairs describe the outline better, its steepest edge plus the one offset "
+        "that makes those pairs touch (auto, the default; a rim as narrow as the blur is read "
+        "right only so); give rim for disks held apart at equal gaps",
+    )
+    p.add_argument(
         "--redo",
         action="store_true",
         help="detect every scan again, also those whose outputs in --out are up to date "
@@ -219,7 +229,8 @@ def _options(args) -> dict:
     elif region is not None:
         region = list(region)
     return {"dpi": args.dpi, "diameter_mm": args.diameter_mm, "diameter_px": args.diameter_px,
-            "region": region, "polarity": args.polarity, "gamma": args.gamma}
+            "region": region, "polarity": args.polarity, "gamma": args.gamma,
+            "outline": args.outline}
 
 
 def _sha256(path: str) -> str:
@@ -277,6 +288,7 @@ def _detect(cmd, args, argv, files, stems, out) -> int:
                 source=path,
                 polarity=args.polarity,
                 gamma=args.gamma,
+                outline=args.outline,
             )
             info["command"] = ["detect", *argv]  # with the version: reproducible from the JSON
             info["input"] = wanted

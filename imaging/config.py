@@ -187,6 +187,22 @@ RIM_RAMP_GAIN = 0.9
 RIM_FAMILY_CLEAR = 0.5
 RIM_MIN_DISKS = 5  # fewer sample disks with a profile: the scan's σ is not measured (ours)
 RIM_ITERATIONS = 12  # Levenberg–Marquardt iterations per start (ours; converges in ~5-10)
+# The outline from the disks' contacts (imaging.contact_outline): one offset
+# common to all disks replaces the rim fits when the lowest gap per disk with it
+# piles up more sharply than with the fitted radii, and that pile is narrower
+# than CONTACT_SPREAD_SIGMAS blur σ and lies within CONTACT_AGREE_SIGMAS σ of
+# the fits' median offset (ours; bench_detect.py looks: the common-offset pile
+# spreads 0.2-0.26 σ where the rims are machined alike, 0.45-0.55 σ where their
+# widths are drawn per disk; the fits miss the silhouette by up to 0.65 σ on
+# narrow rims, 0.4 σ at blur 3 px)
+CONTACT_SPREAD_SIGMAS = 0.5  # (see above)
+CONTACT_AGREE_SIGMAS = 1.5  # (see above)
+# ... or, however sharp the fits' own pile, when it lies more than this many of
+# its spreads off zero: then the fitted radii are alike but all wrong (a 0.15 mm
+# ramp read as one blurred step: pile at +2.95 px, spread 0.15 px; where the fits
+# are right it lies within 0.3 spreads of zero, up to 1 spread at noise 8; ours)
+CONTACT_FIT_OFF_SPREADS = 2.0
+CONTACT_MIN_DISKS = 20  # fewer disks or neighbour pairs: no contact outline (ours)
 
 # --------------------------------------------------------------------------
 # Quality score and false-detection removal

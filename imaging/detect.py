@@ -86,13 +86,25 @@ Pipeline
    centre error (the lamp's), measured on the sample's rims in 8 sectors
    (:mod:`imaging.refine`).
 
+5. **The outline from the contacts** (``outline="auto"``, after the
+   clean-up; :mod:`imaging.contact_outline`). Where the rim is about as narrow
+   as the blur, the profile fits cannot place the silhouette (a narrow dark
+   ring, or a ramp, reads as one blurred step with a larger σ). A dense
+   packing's touching pairs then measure it: with the steepest-edge radii and
+   one offset common to all disks, the lowest gap of one pair per disk piles
+   up at twice that offset. The radii become steepest edge + offset when that
+   pile is sharper than the one the rim fits' radii give (or those lie off
+   zero: the fits alike but all wrong), narrower than 0.5 σ and within 1.5 σ
+   of the fits' median offset; else the rim fits stand. The sidecar records
+   which (``outline_source``) and both offsets.
+
 Accuracy (``benchmarks/bench_detect.py``, default realism): centre RMSE
 ~0.028 px, radius bias ~+0.002 px (ρ bias −0.0002); without a chamfer
-0.024 px and ~0.01 px. Not yet right (see spec §9.1): a rim narrower than
-about twice the blur (0.05 mm flat ring −0.47 px, 0.05-0.1 mm ramp −0.44 to
-−0.97 px, blur σ = 3 px −1.4 px: a single blurred step with a larger σ fits
-it as well), a 0.15 mm ramp (−1.44 px: read as one blurred step) and a ramp
-of 0.1-0.2 mm per disk (+0.2 px).
+0.024 px and ~0.01 px. Narrow rims (0.05 mm flat ring, 0.05-0.15 mm ramps)
+and a 2.2-encoded scan read as linear are within ρ ± 0.001 through the
+contacts. Not yet right (see spec §9.1): a 0.3 mm ramp (ρ −0.0025: neither
+the fits nor the contacts, whose pile spreads 0.4σ, place it) and blur σ = 3
+px (−0.0022: the rim widths drawn per disk spread the contact pile).
 
 Disks are bright on a dark background in the experiment's scans (see
 :mod:`imaging.synthetic`), but the polarity is measured, not assumed: the
@@ -116,6 +128,7 @@ from imaging import config
 from imaging._pairs import drop_later_of_pairs
 from imaging._refine_kernel import OK
 from imaging.acceptance import expected_radius, population_reference, score_candidates
+from imaging.contact_outline import contact_outline
 from imaging.refine import outline_image, refine_two_pass
 from imaging.scanfile import (
     as_grey,
@@ -165,6 +178,14 @@ class DetectorParams:
     tile_core_px: int
     rms_scale_px: float  # fit-residual scale of the score, measured on this image
     blur_sigma_px: float | None  # the image's edge blur σ, measured (None: too few disks)
+    outline: str  # the rule asked for: "auto" (contacts where they tell better) or "rim"
+    # where the radii came from: "rim fits" (each disk's rim profile) or "contacts"
+    # (steepest edge + one offset from the touching pairs; imaging.contact_outline)
+    outline_source: str
+    contact_offset_px: float | None  # that offset (None: too few disks or pairs)
+    rim_fit_offset_px: float | None  # the rim fits' median offset, for comparison
+    contact_spread_px: float | None  # spread of the lowest gap per disk with the offset
+    rim_fit_spread_px: float | None  # ... and with the rim fits' radii
 
 
 # ---------------------------------------------------------------------------
@@ -178,6 +199,7 @@ def detect_disks(
     diameter_px=None,
     polarity: str = "auto",
     gamma: float = 1.0,
+    outline: str = "auto",
     tile_px: int = config.TILE_CORE_PX,
     first_pass: bool = False,
 ) -> pd.DataFrame:
@@ -210,6 +232,16 @@ def detect_disks(
         intensity: a 2.2-encoded scan read as linear gives radii 1.3 px too
         large on unchamfered disks (``benchmarks/bench_detect.py --looks``).
         Finding the disks uses the stored levels either way.
+    outline : {"auto", "rim"}, optional
+        Where the radii come from. ``"rim"``: each disk's rim profile, fitted
+        (the outer silhouette; see the module docstring). ``"auto"`` (the
+        default): the same, unless the packing's touching pairs describe the
+        outline better (:mod:`imaging.contact_outline`): then the steepest edge
+        plus one offset common to all disks, the one that makes the touching
+        pairs touch. A rim about as narrow as the blur is read right only so
+        (a 0.05 mm ring: radii 0.45 px short from the rim fits). Give ``"rim"``
+        for disks that do not touch but lie at equal gaps (a template): the
+        contacts would read the gaps as part of the disks.
     tile_px : int, optional
         Side of the tile cores of the first pass (px); bounds its memory.
     first_pass : bool, optional
@@ -249,6 +281,8 @@ def detect_disks(
         raise ValueError("an image without a scale (dpi None) needs diameter_px.")
     if polarity not in ("auto", "bright", "dark"):
         raise ValueError(f"polarity must be 'auto', 'bright' or 'dark', got {polarity!r}.")
+    if outline not in ("auto", "rim"):
+        raise ValueError(f"outline must be 'auto' or 'rim', got {outline!r}.")
     if not (isinstance(tile_px, (int, np.integer)) and tile_px >= 256):
         raise ValueError(f"tile_px must be an integer ≥ 256 px, got {tile_px!r}.")
     if min(img.shape) < config.MIN_IMAGE_SIDE_PX:
@@ -271,7 +305,7 @@ def detect_disks(
     circles, hp, small = _hough_tiled(img, sizes.r_lo, sizes.r_hi, int(tile_px))
     sign = _polarity_sign(img, circles, polarity)
     df, n_rejected, measured, holes = _refine_and_clean(
-        img, small, sign, circles, sizes, first_pass, gamma
+        img, small, sign, circles, sizes, first_pass, gamma, outline == "auto"
     )
     px_per_mm = px_per_mm_at(dpi) if dpi is not None else np.nan
     params = DetectorParams(
@@ -286,6 +320,7 @@ def detect_disks(
         radius_px=0.5 * float(sizes.nominal_px),
         polarity="bright" if sign > 0 else "dark",
         gamma=float(gamma),
+        outline=outline,
         n_rays=config.N_RAYS,
         tile_core_px=int(tile_px),
         **hp,
@@ -369,7 +404,7 @@ def estimate_diameter(image: np.ndarray, dpi: float = config.DEFAULT_DPI) -> flo
     circles, _, _ = _hough_tiled(crop, r_guess, r_guess, config.TILE_CORE_PX)
     if len(circles) >= 3:
         sign = _polarity_sign(crop, circles, "auto")
-        res, _ = refine_two_pass(crop, sign, circles, r_guess)
+        res = refine_two_pass(crop, sign, circles, r_guess).res
         good = res[:, 8] == OK
         good &= res[:, 3] >= 2 * config.MIN_RAYS_FRACTION * config.N_RAYS
         if good.sum() >= 3:
@@ -541,8 +576,11 @@ def _scan_scale(sizes) -> float | None:
     return float(sizes.diameters_px[0] / sizes.values[0])
 
 
-def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1.0):
-    """Refine, score, reject, fill in missed disks, dedupe, flag edges.
+def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1.0,
+                      contacts=True):
+    """Refine, score, reject, fill in missed disks, dedupe, take the outline, flag edges.
+
+    ``contacts``: whether the touching pairs may give the outline (``outline="auto"``).
 
     Returns (DataFrame, n rejected, measured, holes): ``measured`` holds what
     was measured on this image (``rms_scale_px``, ``blur_sigma_px``),
@@ -554,8 +592,8 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     r_exp = expected_radius(circles[:, 2], sizes)
     scale = _scan_scale(sizes)
     outline = outline_image(img, gamma)  # once per scan: the outline fits' image
-    res, sigma = (refine_two_pass(img, sign, circles, r_exp, scale, outline) if n0
-                  else (np.zeros((0, 9)), None))
+    res, sigma, steep = (refine_two_pass(img, sign, circles, r_exp, scale, outline) if n0
+                         else (np.zeros((0, 9)), None, np.zeros(0)))
     ref = population_reference(res, sizes)
     score, good = score_candidates(res, circles, r_exp, sizes, ref, floor)
     first = circles
@@ -565,9 +603,10 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     holes = np.zeros((0, 3))
     if len(extra):
         r_exp2 = expected_radius(extra[:, 2], sizes)
-        res2, extra = _refine_candidates(img, sign, extra, r_exp2, scale, outline)
+        (res2, _, steep2), extra = _refine_candidates(img, sign, extra, r_exp2, scale, outline)
         score2, good2 = score_candidates(res2, extra, r_exp2, sizes, ref, floor)
         res = np.concatenate([res, res2])
+        steep = np.concatenate([steep, steep2])
         score = np.concatenate([score, score2])
         good = np.concatenate([good, good2])
         first = np.concatenate([circles, extra])
@@ -584,11 +623,13 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
         )
         if len(extra):
             r_exp3 = expected_radius(extra[:, 2], sizes)
-            res3, extra = _refine_candidates(img, sign, extra, r_exp3, scale, outline)
+            (res3, _, steep3), extra = _refine_candidates(img, sign, extra, r_exp3, scale,
+                                                          outline)
             score3, good3 = score_candidates(
                 res3, extra, r_exp3, sizes, ref, floor, judge_contrast=False
             )
             res = np.concatenate([res, res3])
+            steep = np.concatenate([steep, steep3])
             score = np.concatenate([score, score3])
             good = np.concatenate([good, good3])
             first = np.concatenate([first, extra])
@@ -610,6 +651,12 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     rows, cols = img.shape
     m = config.EDGE_MARGIN_PX
     xi, yi, ri = x[idx], y[idx], r[idx]
+    # the outline from the contacts where they tell it better than the rim fits
+    # (imaging.contact_outline): hard disks that touch are r_i + r_j apart
+    contact = contact_outline(xi, yi, steep[idx], ri, sigma) if sigma is not None else None
+    use_contacts = contacts and contact is not None and contact.used
+    if use_contacts:
+        ri = steep[idx] + contact.offset_px
     edge = (
         (xi - ri < m - 0.5)
         | (yi - ri < m - 0.5)
@@ -623,7 +670,15 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     if keep_first_pass:
         df["x0_px"], df["y0_px"], df["r0_px"] = first[idx, 0], first[idx, 1], first[idx, 2]
     df = df.sort_values(["y_px", "x_px"], ignore_index=True)
-    measured = {"rms_scale_px": ref.rms_scale_px, "blur_sigma_px": sigma}
+    measured = {
+        "rms_scale_px": ref.rms_scale_px,
+        "blur_sigma_px": sigma,
+        "outline_source": "contacts" if use_contacts else "rim fits",
+        "contact_offset_px": None if contact is None else contact.offset_px,
+        "rim_fit_offset_px": None if contact is None else contact.fit_offset_px,
+        "contact_spread_px": None if contact is None else contact.spread_px,
+        "rim_fit_spread_px": None if contact is None else contact.fit_spread_px,
+    }
     if len(holes) and len(df):
         dist, j = cKDTree(df[["x_px", "y_px"]].to_numpy()).query(holes[:, :2])
         holes = holes[dist > df["r_px"].to_numpy()[j]]
@@ -631,7 +686,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
 
 
 def _refine_candidates(img, sign, circles, radius, scale, outline):
-    """Refine fill-in or second-pass candidates (N, 3): (kernel output (N, 9), circles (N, 3)).
+    """Refine fill-in or second-pass candidates (N, 3): (a Refined, circles (N, 3)).
 
     Their centres come from regions, not from circles, and can be many px off:
     the coarse pass still finds the disk, but the fine pass, searching
@@ -643,20 +698,22 @@ def _refine_candidates(img, sign, circles, radius, scale, outline):
     candidate as the circle the acceptance's "moved from the first pass" test
     measures from (the region's centre is no circle's).
     """
-    res, _ = refine_two_pass(img, sign, circles, radius, scale, outline)
+    first = refine_two_pass(img, sign, circles, radius, scale, outline)
+    res = first.res
     moved = np.hypot(res[:, 0] - circles[:, 0], res[:, 1] - circles[:, 1])
     again = np.flatnonzero((res[:, 8] == OK) & (moved > 0.5 * config.FINE_BAND_PX))
     if not len(again):
-        return res, circles
+        return first, circles
     start = np.column_stack([res[again, :2], circles[again, 2]])
-    res2, _ = refine_two_pass(img, sign, start, np.broadcast_to(radius, len(res))[again], scale,
-                              outline)
+    res2, _, steep2 = refine_two_pass(img, sign, start, np.broadcast_to(radius, len(res))[again],
+                                      scale, outline)
     stays = (res2[:, 8] == OK) & (
         np.hypot(res2[:, 0] - start[:, 0], res2[:, 1] - start[:, 1]) <= 0.5 * config.FINE_BAND_PX)
-    res, circles = res.copy(), circles.copy()
+    res, steep, circles = res.copy(), first.steepest_r.copy(), circles.copy()
     res[again[stays]] = res2[stays]
+    steep[again[stays]] = steep2[stays]
     circles[again[stays]] = start[stays]
-    return res, circles
+    return first._replace(res=res, steepest_r=steep), circles
 
 
 def _uncovered_blobs(shape, small, sign, accepted, sizes):

@@ -197,6 +197,17 @@ def measure_scan(
                     f"packing π/(2√3) = {ccfg.HEX_CLOSE_PACKING:.4f}, which no packing of equal "
                     "disks exceeds: the given diameter is too large for these disks."
                 )
+        shift = _contact_shift(params)
+        if rho is not None and shift:
+            # the contacts overruled the rim fits: say by how much, in ρ
+            rho_rim = rho_of(disks.assign(r_px=disks["r_px"] - shift))
+            if abs(rho - rho_rim) > config.RHO_NOMINAL_WARNING:
+                warnings.append(
+                    f"the radii come from the touching pairs, {shift:+.2f} px from where the "
+                    f"rim profiles put the outline (ρ {rho:.4f}, from the rim fits "
+                    f"{rho_rim:.4f}): the rims are too narrow for the blur to tell; if "
+                    "these disks do not touch, use --outline rim."
+                )
         xy = disks[["x_px", "y_px"]].to_numpy(float)
         if polygon_px is not None:
             n_in = int(points_in_polygon(xy, polygon_px).sum()) if len(xy) else 0
@@ -320,6 +331,13 @@ def _overlapping_pairs(disks: pd.DataFrame) -> int:
     i, j = pairs[:, 0], pairs[:, 1]
     gap = np.hypot(*(xy[i] - xy[j]).T) - (r[i] + r[j])
     return int(np.sum(gap < -config.OVERLAP_WARNING_D * 2.0 * np.minimum(r[i], r[j])))
+
+
+def _contact_shift(params: dict) -> float:
+    """How far (px) the contacts moved the radii from the rim fits' median outline (0: not)."""
+    if params.get("outline_source") != "contacts" or params.get("rim_fit_offset_px") is None:
+        return 0.0
+    return float(params["contact_offset_px"] - params["rim_fit_offset_px"])
 
 
 def _nominal_radii(disks: pd.DataFrame, params: dict) -> np.ndarray | None:

@@ -23,7 +23,14 @@ from imaging._refine_kernel import OK, refine_circles
 from imaging._rim_kernel import PDF_TABLE, PHI_TABLE, RIM_FLAT, RIM_RAMP, measure_rims
 from imaging.scanfile import linearize, tone_full_scale
 
-__all__ = ["OutlineImage", "outline_image", "refine_two_pass", "run_chunks", "saturation_level"]
+__all__ = [
+    "OutlineImage",
+    "Refined",
+    "outline_image",
+    "refine_two_pass",
+    "run_chunks",
+    "saturation_level",
+]
 
 _N_THREADS = max(1, min(4, os.cpu_count() or 1))  # refinement threads (the kernel releases the GIL)
 
@@ -38,6 +45,18 @@ class OutlineImage(NamedTuple):
     full: float
     #: level of ``image`` at which it saturates (:func:`saturation_level`; inf: never)
     saturation: float
+
+
+class Refined(NamedTuple):
+    """What :func:`refine_two_pass` measured of each circle."""
+
+    #: the kernel output (N, 9): centre, radius (px; at the outer silhouette), fit
+    #: residuals, face and background levels, status (see :mod:`imaging._refine_kernel`)
+    res: np.ndarray
+    #: the image's blur σ measured on the rims (px; None when too few disks had a clean rim)
+    sigma: float | None
+    #: (N,) radius at the steepest edge (px), before the move to the silhouette
+    steepest_r: np.ndarray
 
 
 def outline_image(img: np.ndarray, gamma: float = 1.0) -> OutlineImage:
@@ -98,9 +117,9 @@ def _refine_chunk(img, sign, c, band, n_rays, step):
 def refine_two_pass(img, sign, circles, radius, px_per_mm=None, outline=None):
     """Coarse pass (few rays, wide band) then fine pass (many rays, narrow band), outer edge.
 
-    ``radius``: expected radius (px), scalar or one per circle. Returns the
-    kernel output (N, 9) and the image's blur σ (px) measured on the rims
-    (None when too few disks had a clean rim). ``px_per_mm``: the scan's
+    ``radius``: expected radius (px), scalar or one per circle. Returns a
+    :class:`Refined`: the kernel output (N, 9), the image's blur σ (px)
+    measured on the rims and the steepest-edge radii. ``px_per_mm``: the scan's
     scale (None for a photo without one), which bounds the blur and the rim
     width searched in mm as well as in px.
     ``outline``: the scan's :class:`OutlineImage` (None: made from ``img``,
@@ -119,13 +138,14 @@ def refine_two_pass(img, sign, circles, radius, px_per_mm=None, outline=None):
     fine = _refine(img, sign, start, band, config.N_RAYS)
     outline = outline_image(img) if outline is None else outline
     if outline.gamma == 1.0:
-        return _outer_edge(img, sign, fine, radius, px_per_mm, outline.saturation)
+        out, sigma = _outer_edge(img, sign, fine, radius, px_per_mm, outline.saturation)
+        return Refined(out, sigma, fine[:, 2].copy())
     lin = fine.copy()  # the face and background levels in the same linear units
     for col in (6, 7):
         lin[:, col] = sign * linearize(sign * fine[:, col], outline.gamma, outline.full)
     out, sigma = _outer_edge(outline.image, sign, lin, radius, px_per_mm, outline.saturation)
     out[:, 6:8] = fine[:, 6:8]  # scoring compares the stored levels
-    return out, sigma
+    return Refined(out, sigma, fine[:, 2].copy())
 
 
 def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf):

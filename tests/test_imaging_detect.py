@@ -321,22 +321,33 @@ def test_linearize_inverts_a_tone_curve():
 
 
 def test_outline_of_a_gamma_encoded_scan():
-    """Blur is linear in intensity: a 2.2-encoded scan fits only once linearized.
+    """Blur is linear in intensity: a 2.2-encoded scan's rims fit only once linearized.
 
-    Unchamfered disks, levels stored as (linear)^(1/2.2): read as linear, the
-    encoded edge's bright foot outside the disk reads as a rim segment
-    (radii ~0.7-1.3 px too large); with ``gamma=2.2`` the radii are right. The
-    disks are found on the stored levels either way, the same ones (here the
-    encoding's brighter gaps between touching disks hide 2 of them from the
-    first pass: recall 0.96, 1.0 on the linear scan).
+    Unchamfered disks, levels stored as (linear)^(1/2.2). The rim fits alone
+    (the contacts never believed): read as linear, the encoded edge's bright
+    foot outside the disk reads as a rim segment (radii ~0.7-1.3 px too
+    large); with ``gamma=2.2`` the radii are right. With the contacts (the
+    default) the packing's touching pairs contradict the too-large radii and
+    give them right whatever the tone curve. The disks are found on the stored
+    levels either way, the same ones (here the encoding's brighter gaps
+    between touching disks hide 2 of them from the first pass: recall 0.96,
+    1.0 on the linear scan).
     """
     pk = dense_packing(34.0, 34.0, 4.0, 0.82, seed=28)
     style = ScanStyle(rim_profile="none", gamma=2.2)
     img, truth = render_scan(pk, (720, 720), dpi=600, origin_mm=(2.0, 2.0), seed=12, style=style)
-    raw = match(detect_disks(img, 600, 4.0), truth)
-    told_det = detect_disks(img, 600, 4.0, gamma=2.2)
+    default_det = detect_disks(img, 600, 4.0)
+    default = match(default_det, truth)
+    assert default_det.attrs["params"]["outline_source"] == "contacts"
+    assert abs(default["dr"].mean()) <= 0.1, default["dr"].mean()
+    raw_det = detect_disks(img, 600, 4.0, outline="rim")  # the rim fits alone
+    raw = match(raw_det, truth)
+    told_det = detect_disks(img, 600, 4.0, gamma=2.2, outline="rim")
     told = match(told_det, truth)
-    assert raw["recall"] == told["recall"] >= 0.95 and told["false"] == raw["false"] == 0
+    for det in (raw_det, told_det):
+        assert det.attrs["params"]["outline_source"] == "rim fits"
+    assert raw["recall"] == told["recall"] == default["recall"] >= 0.95
+    assert told["false"] == raw["false"] == default["false"] == 0
     assert raw["dr"].mean() > 0.5, raw["dr"].mean()
     assert abs(told["dr"].mean()) <= 0.1, told["dr"].mean()
     assert told_det.attrs["params"]["gamma"] == 2.2

@@ -1,0 +1,148 @@
+"""The disks' outline from their contacts: hard disks that touch lie r_i + r_j apart.
+
+Private to :mod:`imaging.detect` (its step 5). The rim fit
+(:mod:`imaging.refine`) places each silhouette from the disk's own mean
+profile, and where the rim is about as narrow as the blur it cannot tell a
+narrow dark ring or ramp from a wider blur: at σ = 1.3 px a 0.05 mm flat
+ring's silhouette moves ~3 px per px of σ, so σ would have to be known to
+1.5 % (measured: radii 0.44 px short, ρ −0.017; a 0.1 mm ramp 0.95 px short).
+A dense packing measures that offset another way. Its disks touch (a
+mechanically stable packing of frictional disks has at least 3 contacts per
+disk on average, so at least 1.5 touching pairs per disk), and a touching
+pair's centres lie exactly r_i + r_j apart, whatever the rims look like. With
+the steepest-edge radii s_k (well measured whatever the rim) and one offset
+δ common to all disks, the gaps d_ij − s_i − s_j of the lowest pair per disk
+pile up at 2δ; where the rims are machined alike that pile is sharp (robust
+spread 0.04-0.15 px on the synthetic looks) and its mode is 2δ to ~0.03 px.
+
+The contacts are believed only when they describe the packing better than the
+rim fits do: the same gaps with the rim fits' own radii are a sharper pile
+when those radii are right and the rims differ from disk to disk (rim widths
+drawn per disk: spread 0.06-0.4 px with the fitted radii, 0.7 px with one
+common offset). :func:`contact_outline` takes the common offset when its pile
+is the sharper of the two, narrower than ``CONTACT_SPREAD_SIGMAS`` blur σ (a
+loose packing has no pile: its lowest gaps spread over many px) and within
+``CONTACT_AGREE_SIGMAS`` σ of the rim fits' median offset (the ambiguity of
+a blurred profile; a packing whose disks do not touch but whose gaps are all
+alike could otherwise pass for one that touches). Lengths in px.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from imaging import config
+
+__all__ = ["ContactOutline", "contact_outline", "lowest_gaps", "shortest_half_mean"]
+
+
+class ContactOutline(NamedTuple):
+    """What the contacts say of a packing's outline (px); see :func:`contact_outline`."""
+
+    #: silhouette beyond the steepest edge, common to the disks (half the gaps' mode)
+    offset_px: float
+    #: robust spread (1.4826 MAD) of the lowest gaps with that common offset
+    spread_px: float
+    #: the same with the rim fits' own radii
+    fit_spread_px: float
+    #: where those gaps pile up (px; 0 when the fitted radii make the contacts touch)
+    fit_pile_px: float
+    #: median rim-fit offset (silhouette − steepest edge)
+    fit_offset_px: float
+    #: whether the common offset replaces the rim fits (the rule in the module docstring)
+    used: bool
+
+
+def lowest_gaps(x: np.ndarray, y: np.ndarray, r: np.ndarray, reach: float) -> np.ndarray:
+    """The lowest gap d_ij − r_i − r_j (px) of one neighbour pair per disk, sorted.
+
+    Parameters
+    ----------
+    x, y, r : ndarray, shape (N,)
+        Centres and radii (px).
+    reach : float
+        Pairs farther apart than r_i + r_j + ``reach`` (px) are not neighbours.
+
+    Returns
+    -------
+    ndarray, shape (min(N, pairs),)
+        The N lowest gaps over all neighbour pairs (px), ascending: in a packing
+        whose disks touch, contacts (at least 1.5 N of them).
+    """
+    xy = np.column_stack([x, y])
+    pairs = cKDTree(xy).query_pairs(2.0 * float(r.max()) + reach, output_type="ndarray")
+    if not len(pairs):
+        return np.zeros(0)
+    i, j = pairs[:, 0], pairs[:, 1]
+    gap = np.hypot(x[i] - x[j], y[i] - y[j]) - r[i] - r[j]
+    return np.sort(gap[gap <= reach])[: len(x)]
+
+
+def shortest_half_mean(v: np.ndarray) -> float:
+    """Mean of the shortest interval holding half the sample (the shorth), any units.
+
+    A location robust to a one-sided tail (Andrews et al. 1972): the gaps
+    beyond the contacts lie on one side of the contact pile and leave it
+    alone. Measured on the synthetic looks, it placed the pile within 0.045
+    px of the truth (in radius) where the pile spreads up to 0.35 px; a
+    recursive half-sample mode, within 0.1 px.
+    """
+    v = np.sort(np.asarray(v, dtype=float))
+    if not len(v):
+        raise ValueError("shortest_half_mean needs at least one value, got an empty array.")
+    h = (len(v) + 1) // 2
+    k = int(np.argmin(v[h - 1 :] - v[: len(v) - h + 1]))
+    return float(v[k : k + h].mean())
+
+
+def _spread(g: np.ndarray) -> float:
+    return float(1.4826 * np.median(np.abs(g - np.median(g))))
+
+
+def contact_outline(
+    x: np.ndarray, y: np.ndarray, r_steep: np.ndarray, r_fit: np.ndarray, sigma: float
+) -> ContactOutline | None:
+    """The outline offset the disks' contacts give, and whether it is to be used.
+
+    Parameters
+    ----------
+    x, y : ndarray, shape (N,)
+        Centres of the accepted disks (px).
+    r_steep : ndarray, shape (N,)
+        Their radii at the steepest edge (px).
+    r_fit : ndarray, shape (N,)
+        Their radii from the rim fits, the silhouette (px).
+    sigma : float
+        The image's blur σ measured by the rim fits (px).
+
+    Returns
+    -------
+    ContactOutline or None
+        None when fewer than ``CONTACT_MIN_DISKS`` disks or pairs. The radii
+        to report are ``r_steep + offset_px`` when ``used``, else ``r_fit``.
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    r_steep, r_fit = np.asarray(r_steep, dtype=float), np.asarray(r_fit, dtype=float)
+    if len(x) < config.CONTACT_MIN_DISKS or not (np.isfinite(sigma) and sigma > 0):
+        return None
+    fit_offset = float(np.median(r_fit - r_steep))
+    # a common offset can put the steepest edges up to 2 (|offset| + window) apart
+    reach = 2.0 * (abs(fit_offset) + config.CONTACT_AGREE_SIGMAS * sigma) + sigma
+    g_steep = lowest_gaps(x, y, r_steep, reach)
+    g_fit = lowest_gaps(x, y, r_fit, reach)
+    if min(len(g_steep), len(g_fit)) < config.CONTACT_MIN_DISKS:
+        return None
+    offset = 0.5 * shortest_half_mean(g_steep)
+    fit_pile = shortest_half_mean(g_fit)
+    spread, fit_spread = _spread(g_steep), _spread(g_fit)
+    # contacts seen: a sharp pile, where a blurred profile leaves the outline open
+    seen = (spread <= config.CONTACT_SPREAD_SIGMAS * sigma
+            and abs(offset - fit_offset) <= config.CONTACT_AGREE_SIGMAS * sigma)
+    # the fits contradicted: their own pile lies off zero by more than its width
+    # allows (their radii are alike but all wrong: a 0.15 mm ramp read as a step)
+    off_zero = abs(fit_pile) > config.CONTACT_FIT_OFF_SPREADS * fit_spread
+    used = bool(seen and (spread < fit_spread or off_zero))
+    return ContactOutline(offset, spread, fit_spread, fit_pile, fit_offset, used)
