@@ -10,8 +10,10 @@ Usage::
 
 The family of looks (issue 13 item 4): one scan per level of each nuisance
 factor of :class:`imaging.synthetic.ScanStyle`, the others at the default
-realism; per level recall, false detections, centre RMSE, radius bias and ρ
-bias against the truth in the same region.
+realism; per level recall, false detections, centre RMSE, radius bias, ρ
+bias against the truth in the same region (at the detected radii, and at the
+nominal one) and where the radii came from (``outline``: the rim fits, or the
+touching pairs, :mod:`imaging.contact_outline`).
 
 Scans: packing fractions 0.78, 0.82, 0.86 x diameters 4, 5, 6 mm at 600 dpi,
 ``--size`` px square (default 1500), rendered by :func:`imaging.synthetic.render_scan`
@@ -228,6 +230,8 @@ def bench_looks(size, seed, d=4.0, phi=0.82):
                 **sc,
                 "rho_bias": scan_packing_fraction(det, reg) - rho_true,
                 "rho_nom_bias": scan_packing_fraction(det.assign(r_px=r_exp), reg) - rho_true,
+                # where the radii came from: the rim fits, or the touching pairs
+                "outline": det.attrs["params"]["outline_source"],
                 "time_s": dt,
             }
         )
@@ -245,7 +249,7 @@ def print_looks(looks):
         "time_s": "{:.2f}".format,
     }
     cols = ["factor", "level", "n", "recall", "false", "rmse", "rbias", "rho_bias",
-            "rho_nom_bias", "time_s"]
+            "rho_nom_bias", "outline", "time_s"]
     cols = [c for c in [*cols, "error"] if c in looks.columns]
     print("\nThe family of looks, one factor at a time (4 mm, ρ = 0.82, 600 dpi; px):")
     print("goals: recall ≥ 0.999, false ≤ 0.001, |ρ bias| ≤ 0.002, RMSE ≤ 0.05 px where "
