@@ -197,17 +197,6 @@ def measure_scan(
                     f"packing π/(2√3) = {ccfg.HEX_CLOSE_PACKING:.4f}, which no packing of equal "
                     "disks exceeds: the given diameter is too large for these disks."
                 )
-        shift = _contact_shift(params)
-        if rho is not None and shift:
-            # the contacts overruled the rim fits: say by how much, in ρ
-            rho_rim = rho_of(disks.assign(r_px=disks["r_px"] - shift))
-            if abs(rho - rho_rim) > config.RHO_NOMINAL_WARNING:
-                warnings.append(
-                    f"the radii come from the touching pairs, {shift:+.2f} px from where the "
-                    f"rim profiles put the outline (ρ {rho:.4f}, from the rim fits "
-                    f"{rho_rim:.4f}): the rims are too narrow for the blur to tell; if "
-                    "these disks do not touch, use --outline rim."
-                )
         xy = disks[["x_px", "y_px"]].to_numpy(float)
         if polygon_px is not None:
             n_in = int(points_in_polygon(xy, polygon_px).sum()) if len(xy) else 0
@@ -228,6 +217,17 @@ def measure_scan(
                 f"{ccfg.MIN_REGION_DISKS}: its ρ would be decided by where its edges cut the "
                 "disks, so none is reported; give a larger --region, or an image of more disks."
             )
+        shift = _contact_shift(params)
+        if rho is not None and shift:
+            # the contacts overruled the rim fits: say by how much, in ρ
+            rho_rim = rho_of(disks.assign(r_px=disks["r_px"] - shift))
+            if abs(rho - rho_rim) > config.RHO_NOMINAL_WARNING:
+                warnings.append(
+                    f"the touching pairs put the outline {shift:+.2f} px from where the rim "
+                    f"profiles put it, and the radii come from them (ρ {rho:.4f}; "
+                    f"{rho_rim:.4f} from the rim fits): if these disks do not touch, use "
+                    "--outline rim."
+                )
     n_overlap = _overlapping_pairs(disks)
     if n_overlap:
         warnings.append(

@@ -137,9 +137,14 @@ def test_a_rim_as_narrow_as_the_blur_is_read_from_the_contacts():
     assert abs(_rho_bias(auto, truth, img)) <= 0.002
     # the centres are the rim-independent steepest-edge fits either way
     assert np.allclose(auto[["x_px", "y_px"]], rim[["x_px", "y_px"]])
-    _, info = measure_scan(img, dpi=600, diameter_mm=4.0)
+    _, info = measure_scan(img, dpi=600, diameter_mm=4.0, region_mm=(4.0, 26.0, 4.0, 26.0))
     assert info["detector"]["outline_source"] == "contacts"
     assert any("--outline rim" in w for w in info["warnings"]), info["warnings"]
+    # no ρ reported (the default region, 3 d from the border, holds 2 disk centres):
+    # no ρ to compare either
+    _, small = measure_scan(img, dpi=600, diameter_mm=4.0)
+    assert small["packing_fraction"] is None
+    assert not any("--outline rim" in w for w in small["warnings"]), small["warnings"]
 
 
 def test_a_packing_with_few_contacts_still_reads_them():
