@@ -223,9 +223,10 @@ def measure_scan(
             rho_rim = rho_of(disks.assign(r_px=disks["r_px"] - shift))
             if abs(rho - rho_rim) > config.RHO_NOMINAL_WARNING:
                 warnings.append(
-                    f"the touching pairs put the outline {shift:+.2f} px from where the rim "
-                    f"profiles put it, and the radii come from them (ρ {rho:.4f}; "
-                    f"{rho_rim:.4f} from the rim fits): if these disks do not touch, use "
+                    f"ρ from the touching pairs ({rho:.4f}, the radii reported) and from the "
+                    f"rim fits ({rho_rim:.4f}) differ by {abs(rho - rho_rim):.4f} > "
+                    f"{config.RHO_NOMINAL_WARNING}: the pairs put the outline {shift:+.2f} px "
+                    "from where the rim profiles put it; if these disks do not touch, use "
                     "--outline rim."
                 )
     n_overlap = _overlapping_pairs(disks)
