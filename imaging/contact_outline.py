@@ -11,20 +11,27 @@ mechanically stable packing of frictional disks has at least 3 contacts per
 disk on average, so at least 1.5 touching pairs per disk), and a touching
 pair's centres lie exactly r_i + r_j apart, whatever the rims look like. With
 the steepest-edge radii s_k (well measured whatever the rim) and one offset
-δ common to all disks, the gaps d_ij − s_i − s_j of the lowest pair per disk
-pile up at 2δ; where the rims are machined alike that pile is sharp (robust
-spread 0.04-0.15 px on the synthetic looks) and its mode is 2δ to ~0.03 px.
+δ common to all disks, the N lowest gaps d_ij − s_i − s_j (N disks) pile up
+at 2δ; where the rims are machined alike that pile is sharp (robust spread
+0.03-0.3 px on the synthetic looks) and the mean of its shortest half
+(:func:`shortest_half_mean`) is 2δ to within +0.01 ± 0.02 px in radius
+(at most 0.045 px over 3 seeds of 20 looks). The shortest half still finds
+the pile when only ~0.6 touching pairs per disk are left (two disks in five
+taken away).
 
 The contacts are believed only when they describe the packing better than the
 rim fits do: the same gaps with the rim fits' own radii are a sharper pile
 when those radii are right and the rims differ from disk to disk (rim widths
-drawn per disk: spread 0.06-0.4 px with the fitted radii, 0.7 px with one
+drawn per disk: spread 0.06-0.4 px with the fitted radii, 0.6-0.7 px with one
 common offset). :func:`contact_outline` takes the common offset when its pile
-is the sharper of the two, narrower than ``CONTACT_SPREAD_SIGMAS`` blur σ (a
-loose packing has no pile: its lowest gaps spread over many px) and within
+is narrower than ``CONTACT_SPREAD_SIGMAS`` blur σ (a loose packing has no
+pile: its lowest gaps spread over many px), lies within
 ``CONTACT_AGREE_SIGMAS`` σ of the rim fits' median offset (the ambiguity of
 a blurred profile; a packing whose disks do not touch but whose gaps are all
-alike could otherwise pass for one that touches). Lengths in px.
+alike could otherwise pass for one that touches), and either is the sharper
+of the two piles or the fits' pile lies more than ``CONTACT_FIT_OFF_SPREADS``
+of its spreads off zero (fitted radii alike but all wrong: a 0.15 mm ramp
+read as one step, its pile at +2.95 px with a spread of 0.15 px). Lengths in px.
 """
 
 from __future__ import annotations
