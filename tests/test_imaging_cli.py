@@ -126,6 +126,7 @@ def test_too_small_image_fails_that_file(tmp_path, capsys):
         ["--polarity", "sideways"],
         ["--gamma", "0"],
         ["--gamma", "srgb"],
+        ["--outline", "contacts"],
     ],
 )
 def test_usage_errors_exit_2(scans, args, capsys):
@@ -231,6 +232,10 @@ def test_a_rerun_skips_the_scans_that_are_up_to_date_and_only_those(scans, tmp_p
     assert redone([str(a), *opts, "--polarity", "dark", "--gamma", "2.2"])
     meta = json.loads((out / "dark_5mm_600dpi.json").read_text())
     assert meta["input"]["options"]["gamma"] == 2.2 and meta["detector"]["gamma"] == 2.2
+    assert redone([str(a), *opts, "--polarity", "dark", "--gamma", "2.2", "--outline", "rim"])
+    meta = json.loads((out / "dark_5mm_600dpi.json").read_text())
+    assert meta["input"]["options"]["outline"] == meta["detector"]["outline"] == "rim"
+    assert meta["detector"]["outline_source"] == "rim fits"
     img = cv2.imread(str(a), cv2.IMREAD_UNCHANGED)
     cv2.imwrite(str(a), np.flipud(img))  # another image under the same name
     assert redone([str(a), "--dpi", "600", "--polarity", "dark", "--out", str(out)])
