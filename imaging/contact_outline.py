@@ -49,7 +49,7 @@ __all__ = ["ContactOutline", "contact_outline", "lowest_gaps", "shortest_half_me
 class ContactOutline(NamedTuple):
     """What the contacts say of a packing's outline (px); see :func:`contact_outline`."""
 
-    #: silhouette beyond the steepest edge, common to the disks (half the gaps' mode)
+    #: silhouette beyond the steepest edge, common to the disks (half the gaps' shorth)
     offset_px: float
     #: robust spread (1.4826 MAD) of the lowest gaps with that common offset
     spread_px: float
@@ -64,7 +64,7 @@ class ContactOutline(NamedTuple):
 
 
 def lowest_gaps(x: np.ndarray, y: np.ndarray, r: np.ndarray, reach: float) -> np.ndarray:
-    """The lowest gap d_ij − r_i − r_j (px) of one neighbour pair per disk, sorted.
+    """The N lowest gaps d_ij − r_i − r_j (px) over the neighbour pairs of N disks, sorted.
 
     Parameters
     ----------
@@ -133,6 +133,10 @@ def contact_outline(
     """
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     r_steep, r_fit = np.asarray(r_steep, dtype=float), np.asarray(r_fit, dtype=float)
+    shapes = {a.shape for a in (x, y, r_steep, r_fit)}
+    if len(shapes) != 1 or x.ndim != 1:
+        raise ValueError(f"x, y, r_steep and r_fit must be 1-D arrays of one length, got shapes "
+                         f"{[a.shape for a in (x, y, r_steep, r_fit)]}.")
     if len(x) < config.CONTACT_MIN_DISKS or not (np.isfinite(sigma) and sigma > 0):
         return None
     fit_offset = float(np.median(r_fit - r_steep))

@@ -99,6 +99,8 @@ def test_no_contacts_no_contact_outline():
     # too few disks: no verdict
     assert contact_outline(xy[:10, 0], xy[:10, 1], steep[:10], fit[:10], 1.3) is None
     assert contact_outline(xy[:, 0], xy[:, 1], steep, fit, float("nan")) is None
+    with pytest.raises(ValueError, match="1-D arrays of one length"):
+        contact_outline(xy[:, 0], xy[:, 1], steep[:-1], fit, 1.3)
 
 
 def _narrow_ring_scan(seed, keep=1.0):
