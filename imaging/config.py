@@ -188,8 +188,8 @@ RIM_FAMILY_CLEAR = 0.5
 RIM_MIN_DISKS = 5  # fewer sample disks with a profile: the scan's σ is not measured (ours)
 RIM_ITERATIONS = 12  # Levenberg–Marquardt iterations per start (ours; converges in ~5-10)
 # The outline from the disks' contacts (imaging.contact_outline): one offset
-# common to all disks replaces the rim fits when the lowest gap per disk with it
-# piles up more sharply than with the fitted radii, and that pile is narrower
+# common to all disks replaces the rim fits when the N lowest gaps with it (N
+# disks) pile up more sharply than with the fitted radii, and that pile is narrower
 # than CONTACT_SPREAD_SIGMAS blur σ and lies within CONTACT_AGREE_SIGMAS σ of
 # the fits' median offset (ours; bench_detect.py looks: the common-offset pile
 # spreads 0.2-0.26 σ where the rims are machined alike, 0.45-0.55 σ where their
@@ -202,6 +202,11 @@ CONTACT_AGREE_SIGMAS = 1.5  # (see above)
 # ramp read as one blurred step: pile at +2.95 px, spread 0.15 px; where the fits
 # are right it lies within 0.3 spreads of zero, up to 1 spread at noise 8; ours)
 CONTACT_FIT_OFF_SPREADS = 2.0
+# ... provided the common offset's pile is at most this many times as wide as the
+# fits' (ours: 1.1 at most where the fits were wrong, blur 3 px and a 0.15 mm ramp;
+# 6-12 for default-look disks held apart at equal gaps of 0.05-0.15 mm, where the
+# fits were right and the contacts read the gaps as disk: radii +0.2 to +1.4 px)
+CONTACT_OFF_ZERO_RATIO = 2.0
 CONTACT_MIN_DISKS = 20  # fewer disks or neighbour pairs: no contact outline (ours)
 
 # --------------------------------------------------------------------------

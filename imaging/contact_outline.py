@@ -30,8 +30,12 @@ pile: its lowest gaps spread over many px), lies within
 a blurred profile; a packing whose disks do not touch but whose gaps are all
 alike could otherwise pass for one that touches), and either is the sharper
 of the two piles or the fits' pile lies more than ``CONTACT_FIT_OFF_SPREADS``
-of its spreads off zero (fitted radii alike but all wrong: a 0.15 mm ramp
-read as one step, its pile at +2.95 px with a spread of 0.15 px). Lengths in px.
+of its spreads off zero while the common offset's pile is at most
+``CONTACT_OFF_ZERO_RATIO`` times as wide (fitted radii alike but all wrong: a
+0.15 mm ramp read as one step, its pile at +2.95 px with a spread of 0.15 px,
+the common offset's 0.16 px; disks of rims that differ, held apart at equal
+gaps, give a fits' pile off zero too, but the common offset's 6-12 times as
+wide). Lengths in px.
 """
 
 from __future__ import annotations
@@ -153,7 +157,10 @@ def contact_outline(
     seen = (spread <= config.CONTACT_SPREAD_SIGMAS * sigma
             and abs(offset - fit_offset) <= config.CONTACT_AGREE_SIGMAS * sigma)
     # the fits contradicted: their own pile lies off zero by more than its width
-    # allows (their radii are alike but all wrong: a 0.15 mm ramp read as a step)
-    off_zero = abs(fit_pile) > config.CONTACT_FIT_OFF_SPREADS * fit_spread
+    # allows (their radii are alike but all wrong: a 0.15 mm ramp read as a step),
+    # and the common offset's pile is about as sharp (disks of per-disk rim widths
+    # held apart at equal gaps pile up off zero too, but only with the fits' radii)
+    off_zero = (abs(fit_pile) > config.CONTACT_FIT_OFF_SPREADS * fit_spread
+                and spread <= config.CONTACT_OFF_ZERO_RATIO * fit_spread)
     used = bool(seen and (spread < fit_spread or off_zero))
     return ContactOutline(offset, spread, fit_spread, fit_pile, fit_offset, used)

@@ -91,10 +91,11 @@ Pipeline
    as the blur, the profile fits cannot place the silhouette (a narrow dark
    ring, or a ramp, reads as one blurred step with a larger σ). A dense
    packing's touching pairs then measure it: with the steepest-edge radii and
-   one offset common to all disks, the lowest gap of one pair per disk piles
-   up at twice that offset. The radii become steepest edge + offset when that
+   one offset common to all disks, the N lowest gaps between neighbours (N
+   disks) pile up at twice that offset. The radii become steepest edge + offset when that
    pile is sharper than the one the rim fits' radii give (or those lie off
-   zero: the fits alike but all wrong), narrower than 0.5 σ and within 1.5 σ
+   zero and this pile is at most twice as wide: the fits alike but all
+   wrong), narrower than 0.5 σ and within 1.5 σ
    of the fits' median offset; else the rim fits stand. The sidecar records
    which (``outline_source``) and both offsets.
 
@@ -184,7 +185,7 @@ class DetectorParams:
     outline_source: str
     contact_offset_px: float | None  # that offset (None: too few disks or pairs)
     rim_fit_offset_px: float | None  # the rim fits' median offset, for comparison
-    contact_spread_px: float | None  # spread of the lowest gap per disk with the offset
+    contact_spread_px: float | None  # spread of the N lowest gaps with the offset
     rim_fit_spread_px: float | None  # ... and with the rim fits' radii
 
 

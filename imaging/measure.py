@@ -224,7 +224,8 @@ def measure_scan(
             if abs(rho - rho_rim) > config.RHO_NOMINAL_WARNING:
                 warnings.append(
                     f"ρ from the touching pairs ({rho:.4f}, the radii reported) and from the "
-                    f"rim fits ({rho_rim:.4f}) differ by {abs(rho - rho_rim):.4f} > "
+                    f"rim fits' median outline ({rho_rim:.4f}) differ by "
+                    f"{abs(rho - rho_rim):.4f} > "
                     f"{config.RHO_NOMINAL_WARNING}: the pairs put the outline {shift:+.2f} px "
                     "from where the rim profiles put it; if these disks do not touch, use "
                     "--outline rim."

@@ -5,9 +5,11 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from compare.regions import default_scan_region, scan_packing_fraction
+from imaging import config
 from imaging.contact_outline import contact_outline, lowest_gaps, shortest_half_mean
 from imaging.dense_packing import dense_packing
 from imaging.detect import detect_disks
@@ -169,6 +171,34 @@ def test_a_packing_without_contacts_keeps_the_rim_fits():
                              style=style)
     det = detect_disks(img, 600, 4.0)
     assert det.attrs["params"]["outline_source"] == "rim fits"
+    m = score_detection(det, truth, 0.3 * float(truth.r_px.median()))
+    assert m["recall"] == 1.0 and m["false"] == 0
+    assert abs(m["dr"].mean()) < 0.05, m["dr"].mean()
+
+
+def _hex_packing(spacing_mm, d_mm, n=12):
+    """A hexagonal lattice of ``d_mm`` disks at ``spacing_mm`` (a template when spacing > d)."""
+    pts = [((i + 0.5 * (j % 2)) * spacing_mm, j * spacing_mm * np.sqrt(3) / 2)
+           for j in range(n) for i in range(n)]
+    return pd.DataFrame({"x_mm": [p[0] for p in pts], "y_mm": [p[1] for p in pts],
+                         "d_mm": d_mm})
+
+
+def test_disks_held_apart_at_equal_gaps_keep_the_rim_fits():
+    """Default-look disks (rim widths drawn per disk) on a lattice with 0.1 mm gaps.
+
+    With the fits' radii the gaps pile up at 0.1 mm (2.4 px), sharply, off
+    zero; with one common offset they spread (the rims differ), so the fits
+    are not overruled (they were, by the off-zero rule alone: radii +0.75 px,
+    ρ +0.028).
+    """
+    pk = _hex_packing(4.1, 4.0)
+    img, truth = render_scan(pk, (720, 720), dpi=600, origin_mm=(2.0, 2.0), seed=5,
+                             style=ScanStyle())
+    det = detect_disks(img, 600, 4.0)
+    p = det.attrs["params"]
+    assert p["outline_source"] == "rim fits"
+    assert p["contact_spread_px"] > config.CONTACT_OFF_ZERO_RATIO * p["rim_fit_spread_px"]
     m = score_detection(det, truth, 0.3 * float(truth.r_px.median()))
     assert m["recall"] == 1.0 and m["false"] == 0
     assert abs(m["dr"].mean()) < 0.05, m["dr"].mean()
