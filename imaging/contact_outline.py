@@ -83,6 +83,8 @@ def lowest_gaps(x: np.ndarray, y: np.ndarray, r: np.ndarray, reach: float) -> np
         The N lowest gaps over all neighbour pairs (px), ascending: in a packing
         whose disks touch, contacts (at least 1.5 N of them).
     """
+    if len(x) < 2:
+        return np.zeros(0)
     xy = np.column_stack([x, y])
     pairs = cKDTree(xy).query_pairs(2.0 * float(r.max()) + reach, output_type="ndarray")
     if not len(pairs):
@@ -114,7 +116,7 @@ def _spread(g: np.ndarray) -> float:
 
 
 def contact_outline(
-    x: np.ndarray, y: np.ndarray, r_steep: np.ndarray, r_fit: np.ndarray, sigma: float
+    x: np.ndarray, y: np.ndarray, r_steep: np.ndarray, r_fit: np.ndarray, sigma: float | None
 ) -> ContactOutline | None:
     """The outline offset the disks' contacts give, and whether it is to be used.
 
@@ -126,13 +128,14 @@ def contact_outline(
         Their radii at the steepest edge (px).
     r_fit : ndarray, shape (N,)
         Their radii from the rim fits, the silhouette (px).
-    sigma : float
-        The image's blur σ measured by the rim fits (px).
+    sigma : float or None
+        The image's blur σ measured by the rim fits (px); None: not measured.
 
     Returns
     -------
     ContactOutline or None
-        None when fewer than ``CONTACT_MIN_DISKS`` disks or pairs. The radii
+        None when fewer than ``CONTACT_MIN_DISKS`` disks or pairs, or σ is
+        not a positive number. The radii
         to report are ``r_steep + offset_px`` when ``used``, else ``r_fit``.
     """
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
@@ -141,7 +144,10 @@ def contact_outline(
     if len(shapes) != 1 or x.ndim != 1:
         raise ValueError(f"x, y, r_steep and r_fit must be 1-D arrays of one length, got shapes "
                          f"{[a.shape for a in (x, y, r_steep, r_fit)]}.")
-    if len(x) < config.CONTACT_MIN_DISKS or not (np.isfinite(sigma) and sigma > 0):
+    if not all(np.isfinite(a).all() for a in (x, y, r_steep, r_fit)):
+        raise ValueError("x, y, r_steep and r_fit must be finite (px), got NaN or inf.")
+    if (len(x) < config.CONTACT_MIN_DISKS or sigma is None
+            or not (np.isfinite(sigma) and sigma > 0)):
         return None
     fit_offset = float(np.median(r_fit - r_steep))
     # a common offset can put the steepest edges up to 2 (|offset| + window) apart

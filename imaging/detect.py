@@ -654,7 +654,9 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     xi, yi, ri = x[idx], y[idx], r[idx]
     # the outline from the contacts where they tell it better than the rim fits
     # (imaging.contact_outline): hard disks that touch are r_i + r_j apart
-    contact = contact_outline(xi, yi, steep[idx], ri, sigma) if sigma is not None else None
+    finite = np.isfinite(np.concatenate([xi, yi, steep[idx], ri])).all()
+    contact = (contact_outline(xi, yi, steep[idx], ri, sigma)
+               if sigma is not None and finite else None)
     use_contacts = contacts and contact is not None and contact.used
     if use_contacts:
         ri = steep[idx] + contact.offset_px

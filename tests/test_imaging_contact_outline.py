@@ -103,6 +103,12 @@ def test_no_contacts_no_contact_outline():
     assert contact_outline(xy[:, 0], xy[:, 1], steep, fit, float("nan")) is None
     with pytest.raises(ValueError, match="1-D arrays of one length"):
         contact_outline(xy[:, 0], xy[:, 1], steep[:-1], fit, 1.3)
+    assert contact_outline(xy[:, 0], xy[:, 1], steep, fit, None) is None
+    bad = steep.copy()
+    bad[3] = np.nan
+    with pytest.raises(ValueError, match="must be finite"):
+        contact_outline(xy[:, 0], xy[:, 1], bad, fit, 1.3)
+    assert len(lowest_gaps(np.zeros(1), np.zeros(1), np.ones(1), 3.0)) == 0
 
 
 def _narrow_ring_scan(seed, keep=1.0):
