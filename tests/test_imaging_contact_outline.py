@@ -97,7 +97,8 @@ def test_no_contacts_no_contact_outline():
     steep = r - 1.0 + 0.02 * rng.standard_normal(len(r))
     fit = r + 0.02 * rng.standard_normal(len(r))
     out = contact_outline(xy[:, 0], xy[:, 1], steep, fit, sigma=1.3)
-    assert out is None or not out.used
+    assert out is not None and not out.used
+    assert out.spread_px > config.CONTACT_SPREAD_SIGMAS * 1.3  # no pile: the gaps spread
     # too few disks: no verdict
     assert contact_outline(xy[:10, 0], xy[:10, 1], steep[:10], fit[:10], 1.3) is None
     assert contact_outline(xy[:, 0], xy[:, 1], steep, fit, float("nan")) is None
