@@ -139,12 +139,12 @@ def refine_two_pass(img, sign, circles, radius, px_per_mm=None, outline=None):
     outline = outline_image(img) if outline is None else outline
     if outline.gamma == 1.0:
         out, sigma = _outer_edge(img, sign, fine, radius, px_per_mm, outline.saturation)
-        return Refined(out, sigma, fine[:, 2].copy())
-    lin = fine.copy()  # the face and background levels in the same linear units
-    for col in (6, 7):
-        lin[:, col] = sign * linearize(sign * fine[:, col], outline.gamma, outline.full)
-    out, sigma = _outer_edge(outline.image, sign, lin, radius, px_per_mm, outline.saturation)
-    out[:, 6:8] = fine[:, 6:8]  # scoring compares the stored levels
+    else:
+        lin = fine.copy()  # the face and background levels in the same linear units
+        for col in (6, 7):
+            lin[:, col] = sign * linearize(sign * fine[:, col], outline.gamma, outline.full)
+        out, sigma = _outer_edge(outline.image, sign, lin, radius, px_per_mm, outline.saturation)
+        out[:, 6:8] = fine[:, 6:8]  # scoring compares the stored levels
     return Refined(out, sigma, fine[:, 2].copy())
 
 
