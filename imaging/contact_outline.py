@@ -83,15 +83,23 @@ def lowest_gaps(x: np.ndarray, y: np.ndarray, r: np.ndarray, reach: float) -> np
         The N lowest gaps over all neighbour pairs (px), ascending: in a packing
         whose disks touch, contacts (at least 1.5 N of them).
     """
+    return _lowest(*_pairs(x, y, float(r.max()) if len(r) else 0.0, reach), r, reach, len(x))
+
+
+def _pairs(x, y, r_max, reach):
+    """Index pairs (i, j) closer than 2 ``r_max`` + ``reach`` and their distances (px)."""
     if len(x) < 2:
-        return np.zeros(0)
-    xy = np.column_stack([x, y])
-    pairs = cKDTree(xy).query_pairs(2.0 * float(r.max()) + reach, output_type="ndarray")
-    if not len(pairs):
-        return np.zeros(0)
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+    pairs = cKDTree(np.column_stack([x, y])).query_pairs(2.0 * r_max + reach,
+                                                          output_type="ndarray")
     i, j = pairs[:, 0], pairs[:, 1]
-    gap = np.hypot(x[i] - x[j], y[i] - y[j]) - r[i] - r[j]
-    return np.sort(gap[gap <= reach])[: len(x)]
+    return i, j, np.hypot(x[i] - x[j], y[i] - y[j])
+
+
+def _lowest(i, j, d, r, reach, n):
+    """The ``n`` lowest gaps d − r_i − r_j of the pairs (i, j) at distances d, those ≤ reach."""
+    gap = d - r[i] - r[j]
+    return np.sort(gap[gap <= reach])[:n]
 
 
 def shortest_half_mean(v: np.ndarray) -> float:
@@ -152,8 +160,10 @@ def contact_outline(
     fit_offset = float(np.median(r_fit - r_steep))
     # a common offset can put the steepest edges up to 2 (|offset| + window) apart
     reach = 2.0 * (abs(fit_offset) + config.CONTACT_AGREE_SIGMAS * sigma) + sigma
-    g_steep = lowest_gaps(x, y, r_steep, reach)
-    g_fit = lowest_gaps(x, y, r_fit, reach)
+    # one pair query for both radii: a pair within reach with either lies within this
+    near = _pairs(x, y, float(max(r_steep.max(), r_fit.max())), reach)
+    g_steep = _lowest(*near, r_steep, reach, len(x))
+    g_fit = _lowest(*near, r_fit, reach, len(x))
     if min(len(g_steep), len(g_fit)) < config.CONTACT_MIN_DISKS:
         return None
     offset = 0.5 * shortest_half_mean(g_steep)
