@@ -120,7 +120,6 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 import pandas as pd
-from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from compare.config import MM_PER_INCH
@@ -786,9 +785,10 @@ def _material_candidates(shape, small, sign, accepted, sizes, face, gap):
     level ``face``, grey levels in units of ``sign * image``, minus the
     background): a face several times darker than its peers still counts,
     the gaps do not. Thin dark lines across a face (scratches) are closed,
-    and the deepest point of every region of the distance transform at least
-    ``MATERIAL_FIT_R`` x the smallest expected radius deep is a candidate
-    centre, with the radius of a disk that deep (px of the full image, within
+    and the deepest points of the distance transform at least
+    ``MATERIAL_FIT_R`` x the smallest expected radius deep, each at least that
+    radius from the deeper ones (:func:`_deepest_points`), are candidate
+    centres, with the radius of a disk that deep (px of the full image, within
     the sizes). Done with the median background and, when lower, with ``gap``;
     the second's candidates add to the first's.
     """
@@ -818,12 +818,9 @@ def _material_candidates(shape, small, sign, accepted, sizes, face, gap):
         fg[:, [0, -1]] = 0  # the border is no disk material (a cut disk fits no whole disk)
         fg[[0, -1], :] = 0
         dt = cv2.distanceTransform(fg, cv2.DIST_L2, 5)
-        deep = (dt >= config.MATERIAL_FIT_R * sizes.r_lo / sx).astype(np.uint8)
-        n, lab = cv2.connectedComponents(deep, connectivity=8)
-        if n <= 1:
+        pos = _deepest_points(dt, dt >= config.MATERIAL_FIT_R * sizes.r_lo / sx, sizes.r_lo / sx)
+        if not len(pos):
             continue
-        # one candidate per deep region, at its deepest point
-        pos = np.array(ndimage.maximum_position(dt, lab, index=np.arange(1, n)), dtype=float)
         r_full = np.clip(dt[pos[:, 0].astype(int), pos[:, 1].astype(int)] * sx
                          / config.MATERIAL_FIT_R, sizes.r_lo, sizes.r_hi)
         found.append(np.column_stack([(pos[:, 1] + 0.5) * sx - 0.5,
@@ -837,3 +834,23 @@ def _material_candidates(shape, small, sign, accepted, sizes, face, gap):
             more = more[d > config.DUPLICATE_DIST_R * sizes.r_lo]
         cand = np.concatenate([cand, more])
     return cand
+
+
+def _deepest_points(dt, deep, spacing):
+    """Points (N, 2) (row, column) of ``deep``, deepest first, each at least
+    ``spacing`` px from those before.
+
+    ``dt``: the distance transform whose ``deep`` pixels are candidate centres.
+    One deep region may hold several missed disks that touch: three touching
+    disks the Hough pass missed made one region whose deepest point lay between
+    them and was no disk's centre; the next deepest points a radius away were.
+    """
+    yy, xx = np.nonzero(deep)
+    order = np.argsort(-dt[yy, xx], kind="stable")
+    open_ = np.full(dt.shape, 255, np.uint8)  # 0 within ``spacing`` of a point taken
+    out = []
+    for y, x in zip(yy[order], xx[order], strict=True):
+        if open_[y, x]:
+            out.append((y, x))
+            cv2.circle(open_, (int(x), int(y)), max(1, int(np.ceil(spacing)) - 1), 0, -1)
+    return np.array(out, dtype=float).reshape(-1, 2)

@@ -27,7 +27,7 @@ from imaging._rim_kernel import (
     _rim_model,
 )
 from imaging.dense_packing import dense_packing
-from imaging.detect import detect_disks, estimate_diameter, locate_file, read_scan
+from imaging.detect import _deepest_points, detect_disks, estimate_diameter, locate_file, read_scan
 from imaging.refine import _common_centre_shift, saturation_level
 from imaging.scanfile import check_gamma, linearize, tone_full_scale
 from imaging.synthetic import ScanStyle, render_scan
@@ -268,6 +268,52 @@ def test_a_candidate_far_from_its_disk_is_refined_again():
     pk = dense_packing(1500 / px_per_mm + 8.0, 1500 / px_per_mm + 8.0, 4.0, 0.82, seed=3)
     style = ScanStyle(rim_profile="bright", rim_width_mm=(0.05, 0.05))
     img, truth = render_scan(pk, (1500, 1500), dpi=600, origin_mm=(4.0, 4.0), seed=4,
+                             style=style)
+    m = match(detect_disks(img, 600, 4.0), truth)
+    assert m["recall"] == 1.0 and m["false"] == 0, m
+
+
+def test_deepest_points_split_touching_disks():
+    """Three touching disks in one region of disk material: a candidate for each.
+
+    Its deepest point is where they meet (the blur closes the gap between
+    them), no disk's centre; the deepest points a radius from it lie within
+    0.2 r of the three centres. A lone disk gives one point, at its centre.
+    """
+    r = 12.0
+    centres = [(40.0, 40.0), (64.0, 40.0), (52.0, 40.0 + 24.0 * math.sqrt(3) / 2)]
+    mask = np.zeros((100, 100), np.uint8)
+    for x, y in centres:
+        cv2.circle(mask, (round(x), round(y)), round(r), 255, -1)
+    hub = np.array(centres, dtype=np.int32).reshape(-1, 1, 2)
+    cv2.fillPoly(mask, [hub], 255)
+    dt = cv2.distanceTransform(mask, cv2.DIST_L2, 5)
+    pts = _deepest_points(dt, dt >= 0.6 * r, r)  # (row, column)
+    for x, y in centres:
+        assert np.hypot(pts[:, 1] - x, pts[:, 0] - y).min() <= 0.2 * r, (x, y, pts)
+    one = np.zeros((100, 100), np.uint8)
+    cv2.circle(one, (50, 50), round(r), 255, -1)
+    dt = cv2.distanceTransform(one, cv2.DIST_L2, 5)
+    pts = _deepest_points(dt, dt >= 0.6 * r, r)
+    assert len(pts) == 1 and np.hypot(pts[0, 0] - 50, pts[0, 1] - 50) <= 1.0, pts
+
+
+def test_second_pass_finds_three_touching_disks_the_hough_pass_missed():
+    """A blurred, noisy JPEG of unchamfered dark-look disks (found by a random sweep of looks).
+
+    The Hough pass missed three touching disks in plain view; the second pass
+    took one candidate at the deepest point of their shared region, between
+    them, whose refinement failed: recall 0.982 and no hole listed. With a
+    candidate at each deepest point a radius from the deeper ones, all found.
+    """
+    px_per_mm = 600 / 25.4
+    pk = dense_packing(1322 / px_per_mm + 8.0, 1322 / px_per_mm + 8.0, 4.0, 0.79724888,
+                       seed=344550)
+    style = ScanStyle(face_sd=0.07755382, rim_width_mm=(0.10562672, 0.13531055),
+                      vignetting=0.24072938, scan_drift=0.05752312, blur_mm=0.08819356,
+                      read_noise=5.23595612, polarity="dark", rim_profile="none",
+                      jpeg_quality=50)
+    img, truth = render_scan(pk, (1322, 1322), dpi=600, origin_mm=(4.0, 4.0), seed=344551,
                              style=style)
     m = match(detect_disks(img, 600, 4.0), truth)
     assert m["recall"] == 1.0 and m["false"] == 0, m
