@@ -596,6 +596,11 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
                          else (np.zeros((0, 9)), None, np.zeros(0)))
     ref = population_reference(res, sizes)
     score, good = score_candidates(res, circles, r_exp, sizes, ref, floor)
+    # the silhouette beyond the steepest edge, for candidates refined in a batch
+    # too small to measure the rims on (imaging.refine: the rims are machined alike)
+    fitted = (res[:, 8] == OK) & np.isfinite(res[:, 2] - steep)
+    offset = float(np.median(res[fitted, 2] - steep[fitted])) if sigma is not None and \
+        fitted.any() else None
     first = circles
     # disks the first pass missed: bright regions no accepted circle covers,
     # judged against the same population reference
@@ -603,7 +608,8 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     holes = np.zeros((0, 3))
     if len(extra):
         r_exp2 = expected_radius(extra[:, 2], sizes)
-        (res2, _, steep2), extra = _refine_candidates(img, sign, extra, r_exp2, scale, outline)
+        (res2, _, steep2), extra = _refine_candidates(img, sign, extra, r_exp2, scale, outline,
+                                                      offset)
         score2, good2 = score_candidates(res2, extra, r_exp2, sizes, ref, floor)
         res = np.concatenate([res, res2])
         steep = np.concatenate([steep, steep2])
@@ -624,7 +630,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
         if len(extra):
             r_exp3 = expected_radius(extra[:, 2], sizes)
             (res3, _, steep3), extra = _refine_candidates(img, sign, extra, r_exp3, scale,
-                                                          outline)
+                                                          outline, offset)
             score3, good3 = score_candidates(
                 res3, extra, r_exp3, sizes, ref, floor, judge_contrast=False
             )
@@ -687,8 +693,15 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     return df, n0 - len(df), measured, holes
 
 
-def _refine_candidates(img, sign, circles, radius, scale, outline):
+def _refine_candidates(img, sign, circles, radius, scale, outline, offset=None):
     """Refine fill-in or second-pass candidates (N, 3): (a Refined, circles (N, 3)).
+
+    ``offset``: the first pass's median silhouette offset beyond the steepest
+    edge (px; None: not measured). A batch of candidates too small to measure
+    the rims on (fewer than RIM_MIN_DISKS) takes it, as a disk without clean
+    rays does: left at the steepest edge, a missed disk of a 0.22 mm chamfer
+    ring (6.9 px at 800 dpi) came out 0.84 r and was rejected by the radius
+    window.
 
     Their centres come from regions, not from circles, and can be many px off:
     the coarse pass still finds the disk, but the fine pass, searching
@@ -700,15 +713,21 @@ def _refine_candidates(img, sign, circles, radius, scale, outline):
     candidate as the circle the acceptance's "moved from the first pass" test
     measures from (the region's centre is no circle's).
     """
-    first = refine_two_pass(img, sign, circles, radius, scale, outline)
+    def refine(c, r):
+        out = refine_two_pass(img, sign, c, r, scale, outline)
+        if out.sigma is None and offset is not None:
+            ok = out.res[:, 8] == OK
+            out.res[ok, 2] = out.steepest_r[ok] + offset
+        return out
+
+    first = refine(circles, radius)
     res = first.res
     moved = np.hypot(res[:, 0] - circles[:, 0], res[:, 1] - circles[:, 1])
     again = np.flatnonzero((res[:, 8] == OK) & (moved > 0.5 * config.FINE_BAND_PX))
     if not len(again):
         return first, circles
     start = np.column_stack([res[again, :2], circles[again, 2]])
-    res2, _, steep2 = refine_two_pass(img, sign, start, np.broadcast_to(radius, len(res))[again],
-                                      scale, outline)
+    res2, _, steep2 = refine(start, np.broadcast_to(radius, len(res))[again])
     stays = (res2[:, 8] == OK) & (
         np.hypot(res2[:, 0] - start[:, 0], res2[:, 1] - start[:, 1]) <= 0.5 * config.FINE_BAND_PX)
     res, steep, circles = res.copy(), first.steepest_r.copy(), circles.copy()

@@ -319,6 +319,28 @@ def test_second_pass_finds_three_touching_disks_the_hough_pass_missed():
     assert m["recall"] == 1.0 and m["false"] == 0, m
 
 
+def test_a_missed_disk_refined_alone_takes_the_scans_rim_offset():
+    """A fill-in candidate refined in a batch of one keeps the silhouette offset of its peers.
+
+    Dark-look disks with chamfer rings of 0.22-0.32 mm (7-10 px at 800 dpi)
+    and 2.1 px of blur (found by a random sweep of looks): the Hough pass
+    missed one disk in plain view. Refined alone, too few disks to measure the
+    rims on, its radius stayed at the face edge, 0.84 r, and the radius window
+    rejected it (listed as a hole). With the first pass's median offset, found.
+    """
+    px_per_mm = 800 / 25.4
+    pk = dense_packing(1322 / px_per_mm + 6.0, 1322 / px_per_mm + 6.0, 3.0, 0.76217632,
+                       seed=70638)
+    style = ScanStyle(face_sd=0.17339459, rim_width_mm=(0.21717269, 0.31526177),
+                      vignetting=0.03444633, scan_drift=0.05098576, blur_mm=0.08837129,
+                      read_noise=1.36912500, polarity="dark", texture_kind="brushed",
+                      jpeg_quality=84)
+    img, truth = render_scan(pk, (1322, 1322), dpi=800, origin_mm=(3.0, 3.0), seed=70639,
+                             style=style)
+    m = match(detect_disks(img, 800, 3.0), truth)
+    assert m["recall"] == 1.0 and m["false"] == 0, m
+
+
 def test_saturation_level_needs_a_pile_up():
     """The largest level is a saturation only when pixels pile up at it."""
     rng = np.random.default_rng(3)
