@@ -206,6 +206,8 @@ CONTACT_FIT_OFF_SPREADS = 2.0
 # fits' (ours: 1.1 at most where the fits were wrong, blur 3 px and a 0.15 mm ramp;
 # 6-12 for default-look disks held apart at equal gaps of 0.05-0.15 mm, where the
 # fits were right and the contacts read the gaps as disk: radii +0.2 to +1.4 px)
+# (a fits' pile that far off zero *below* it means overlapping disks: the contacts
+# are then taken whatever CONTACT_AGREE_SIGMAS says; imaging.contact_outline)
 CONTACT_OFF_ZERO_RATIO = 2.0
 CONTACT_MIN_DISKS = 20  # fewer disks or neighbour pairs: no contact outline (ours)
 

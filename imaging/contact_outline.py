@@ -35,7 +35,11 @@ of its spreads off zero while the common offset's pile is at most
 0.15 mm ramp read as one step, its pile at +2.95 px with a spread of 0.15 px,
 the common offset's 0.16 px; disks of rims that differ, held apart at equal
 gaps, give a fits' pile off zero too, but the common offset's 6-12 times as
-wide). Lengths in px.
+wide). Fits whose pile lies that far below zero make the disks overlap, which
+hard disks cannot: the common offset, whose touching pairs just touch, is then
+nearer the truth (disks apart only make the true radii smaller still), and it
+is taken when its pile is sharp whatever its distance from the fits (a 4.9 px
+blur on unchamfered disks put the fits 6.9 px out, 4.6 σ). Lengths in px.
 """
 
 from __future__ import annotations
@@ -170,13 +174,17 @@ def contact_outline(
     fit_pile = shortest_half_mean(g_fit)
     spread, fit_spread = _spread(g_steep), _spread(g_fit)
     # contacts seen: a sharp pile, where a blurred profile leaves the outline open
-    seen = (spread <= config.CONTACT_SPREAD_SIGMAS * sigma
-            and abs(offset - fit_offset) <= config.CONTACT_AGREE_SIGMAS * sigma)
+    sharp = spread <= config.CONTACT_SPREAD_SIGMAS * sigma
+    seen = sharp and abs(offset - fit_offset) <= config.CONTACT_AGREE_SIGMAS * sigma
     # the fits contradicted: their own pile lies off zero by more than its width
     # allows (their radii are alike but all wrong: a 0.15 mm ramp read as a step),
     # and the common offset's pile is about as sharp (disks of per-disk rim widths
     # held apart at equal gaps pile up off zero too, but only with the fits' radii)
     off_zero = (abs(fit_pile) > config.CONTACT_FIT_OFF_SPREADS * fit_spread
                 and spread <= config.CONTACT_OFF_ZERO_RATIO * fit_spread)
-    used = bool(seen and (spread < fit_spread or off_zero))
+    # ... below zero, the fits make the disks overlap, which hard disks cannot: the
+    # common offset, whose touching pairs just touch, is then nearer the truth however
+    # far it lies from the fits (a 4.9 px blur put them 6.9 px out, 4.6 σ)
+    overlap = off_zero and fit_pile < 0.0
+    used = bool((seen and (spread < fit_spread or off_zero)) or (sharp and overlap))
     return ContactOutline(offset, spread, fit_spread, fit_pile, fit_offset, used)

@@ -73,6 +73,29 @@ def test_contacts_overrule_fits_that_are_alike_but_all_wrong():
     assert out.fit_offset_px == pytest.approx(0.7, abs=0.02)
 
 
+def test_contacts_overrule_fits_that_make_the_disks_overlap_however_far_off():
+    """The rim fits 6.9 px too large, 4.6 σ: their touching pairs overlap by 13.8 px.
+
+    Found by a random sweep of looks (unchamfered disks, 1200 dpi, a 4.9 px
+    blur measured as 3.6 px: ρ +0.088 from the fits). Beyond the agreement
+    window the contacts were not believed; hard disks cannot overlap, so the
+    common offset, whose touching pairs just touch, is taken. Fits as far off
+    the other way (disks apart) stay outside the window: not taken.
+    """
+    rng = np.random.default_rng(5)
+    xy, r = _touching()
+    steep = r + 0.5 + 0.05 * rng.standard_normal(len(r))
+    big = r + 6.9 + 0.05 * rng.standard_normal(len(r))
+    out = contact_outline(xy[:, 0], xy[:, 1], steep, big, sigma=1.5)
+    assert out is not None and out.used
+    assert abs(out.offset_px - out.fit_offset_px) > config.CONTACT_AGREE_SIGMAS * 1.5
+    assert out.offset_px == pytest.approx(-0.5, abs=0.03)
+    assert out.fit_pile_px == pytest.approx(-13.8, abs=0.1)
+    small = r - 6.9 + 0.05 * rng.standard_normal(len(r))
+    out = contact_outline(xy[:, 0], xy[:, 1], steep, small, sigma=1.5)
+    assert out is not None and not out.used
+
+
 def test_contacts_leave_right_fits_of_rims_that_differ_alone():
     """Rim widths drawn per disk (steepest edge 2.4-4.7 px inside), the fits right.
 
