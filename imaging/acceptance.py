@@ -99,6 +99,7 @@ def score_candidates(
     contrast_floor: float,
     *,
     judge_contrast: bool = True,
+    r_steep: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Quality score in [0, 1] and acceptance of refined candidates.
 
@@ -123,6 +124,13 @@ def score_candidates(
         its geometry (rays seen and fit residual, ``MIN_SCORE``) and the floor
         alone, so a dark or low-contrast disk is kept; its reported score
         still includes the contrast factor, which lists it as doubtful.
+    r_steep : ndarray, shape (N,), optional
+        Their radii at the steepest edge (px). A candidate's radius is in the
+        window when either it or this one is: the rim fits can miss the
+        silhouette by several px where the contacts later set the radii (a
+        2.5 px blur at 300 dpi put them 0.11 r out, and the radius window
+        rejected 67 disks of a crystal that the second pass had found), and
+        the steepest edge lies inside it by at most the rim's width.
 
     Returns
     -------
@@ -130,7 +138,7 @@ def score_candidates(
         min(1, f / SCORE_RAYS_FULL) · exp(−(rms/τ)²) · min(1, contrast /
         median contrast), f the accepted-ray fraction.
     good : ndarray of bool, shape (N,)
-        Accepted: fitted, radius in the window, centre shift ≤ MAX_SHIFT_R r,
+        Accepted: fitted, radius (or ``r_steep``) in the window, centre shift ≤ MAX_SHIFT_R r,
         score ≥ MIN_SCORE and contrast ≥ ``contrast_floor``.
     """
     if len(res) == 0:
@@ -143,7 +151,10 @@ def score_candidates(
     )
     score = geometry * np.clip(contrast / max(ref.contrast, 1e-9), 0.0, 1.0)
     shift = np.hypot(x - circles[:, 0], y - circles[:, 1])
-    good = ok & _in_window(r, sizes) & (shift <= config.MAX_SHIFT_R * r_exp)
+    window = _in_window(r, sizes)
+    if r_steep is not None:
+        window |= _in_window(np.asarray(r_steep, dtype=float), sizes)
+    good = ok & window & (shift <= config.MAX_SHIFT_R * r_exp)
     judged = score if judge_contrast else geometry
     good &= (judged >= config.MIN_SCORE) & (contrast >= contrast_floor)
     return score, good

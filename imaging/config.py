@@ -253,6 +253,11 @@ MATERIAL_RADIUS_PX = 12.0  # the second pass runs where disks are ≥ this radiu
 MATERIAL_BG_STRIDE = 7  # every 7th uncovered pixel gives the background median (ours: speed)
 MATERIAL_CLOSE_PX = 1  # closing radius (Hough-scale px) bridging scratches across a face (ours)
 DUPLICATE_DIST_R = 0.5  # two refined circles closer than this x r are one disk (ours)
+# Two accepted circles whose centres lie closer than this x the smallest expected
+# radius overlap by more than 20 % of its diameter, which hard disks cannot: only
+# the better score stays (the second pass, accepted on geometry, put two circles
+# of score 0.03-0.05 between the disks of a blurred crystal, 1.1 r from them)
+HARD_DISK_MIN_DIST_R = 1.6
 # A disk's face must be brighter than its surroundings by this fraction of the
 # image's 1st-99th percentile range (10 grey levels of a 0-255 scan; ours).
 MIN_CONTRAST_FRACTION = 0.04

@@ -595,7 +595,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     res, sigma, steep = (refine_two_pass(img, sign, circles, r_exp, scale, outline) if n0
                          else (np.zeros((0, 9)), None, np.zeros(0)))
     ref = population_reference(res, sizes)
-    score, good = score_candidates(res, circles, r_exp, sizes, ref, floor)
+    score, good = score_candidates(res, circles, r_exp, sizes, ref, floor, r_steep=steep)
     # the silhouette beyond the steepest edge, for candidates refined in a batch
     # too small to measure the rims on (imaging.refine: the rims are machined alike)
     fitted = (res[:, 8] == OK) & np.isfinite(res[:, 2] - steep)
@@ -610,7 +610,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
         r_exp2 = expected_radius(extra[:, 2], sizes)
         (res2, _, steep2), extra = _refine_candidates(img, sign, extra, r_exp2, scale, outline,
                                                       offset)
-        score2, good2 = score_candidates(res2, extra, r_exp2, sizes, ref, floor)
+        score2, good2 = score_candidates(res2, extra, r_exp2, sizes, ref, floor, r_steep=steep2)
         res = np.concatenate([res, res2])
         steep = np.concatenate([steep, steep2])
         score = np.concatenate([score, score2])
@@ -632,7 +632,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
             (res3, _, steep3), extra = _refine_candidates(img, sign, extra, r_exp3, scale,
                                                           outline, offset)
             score3, good3 = score_candidates(
-                res3, extra, r_exp3, sizes, ref, floor, judge_contrast=False
+                res3, extra, r_exp3, sizes, ref, floor, judge_contrast=False, r_steep=steep3
             )
             res = np.concatenate([res, res3])
             steep = np.concatenate([steep, steep3])
@@ -644,12 +644,13 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
             # (coins) is "material" to this test, not a disk a person would see
     x, y, r = res[:, 0], res[:, 1], res[:, 2]
     idx = np.flatnonzero(good)
-    # duplicates: keep the best score of every group closer than DUPLICATE_DIST_R r
+    # duplicates, and circles overlapping more than hard disks can: keep the best
+    # score of every group closer than HARD_DISK_MIN_DIST_R r
     if len(idx) > 1:
         order = idx[np.argsort(-score[idx], kind="stable")]
         pts = np.column_stack([x[order], y[order]])
         pairs = cKDTree(pts).query_pairs(
-            config.DUPLICATE_DIST_R * sizes.r_lo, output_type="ndarray"
+            config.HARD_DISK_MIN_DIST_R * sizes.r_lo, output_type="ndarray"
         )
         alive = np.ones(len(order), dtype=bool)
         drop_later_of_pairs(pairs, alive)

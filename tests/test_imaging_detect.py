@@ -341,6 +341,32 @@ def test_a_missed_disk_refined_alone_takes_the_scans_rim_offset():
     assert m["recall"] == 1.0 and m["false"] == 0, m
 
 
+def test_a_blurred_crystal_at_300_dpi_is_found_whole_and_nothing_between():
+    """Bright-bevel 4 mm disks at 300 dpi with 2.5 px of blur (found by a random sweep).
+
+    In the crystalline patches the blur fills the gaps: the Hough pass and the
+    fill-in miss a third of the disks, and the second pass finds them, but the
+    rim fits put their radii 2.5 px (0.11 r) out, so the radius window rejected
+    67 of them (recall 0.67, ρ −0.27); the contacts set the radii later. Judged
+    on the steepest edge as well, they are kept; and two second-pass circles of
+    score 0.03-0.05 between the disks, 1.1 r from them, go (hard disks cannot
+    overlap so): recall 1.0, no false detection.
+    """
+    px_per_mm = 300 / 25.4
+    pk = dense_packing(661 / px_per_mm + 8.0, 661 / px_per_mm + 8.0, 4.0, 0.82446669,
+                       seed=443697)
+    style = ScanStyle(face_sd=0.09903998, rim_width_mm=(0.14297024, 0.19767854),
+                      vignetting=0.34910603, scan_drift=0.11298357, blur_mm=0.20826276,
+                      read_noise=4.61410372, rim_profile="bright")
+    img, truth = render_scan(pk, (661, 661), dpi=300, origin_mm=(4.0, 4.0), seed=443698,
+                             style=style)
+    det = detect_disks(img, 300, 4.0)
+    m = match(det, truth)
+    assert m["recall"] == 1.0 and m["false"] == 0, m
+    xy = det[["x_px", "y_px"]].to_numpy()  # no two circles overlap by 20 % of d
+    assert cKDTree(xy).query(xy, k=2)[0][:, 1].min() >= 0.8 * 4.0 * px_per_mm
+
+
 def test_saturation_level_needs_a_pile_up():
     """The largest level is a saturation only when pixels pile up at it."""
     rng = np.random.default_rng(3)
