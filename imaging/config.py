@@ -68,6 +68,11 @@ STRETCH_PERCENTILES = (1.0, 99.0)
 # surroundings (on the dark-disk fixture 19 of 25 at 1.08 r; ours).
 POLARITY_CONTRADICTION = 0.9  # fraction of circles (ours)
 POLARITY_MIN_SAMPLE = 10  # circles: fewer say too little (ours)
+# ... and measured from the darkest and brightest level of each ray over this
+# range x the first-pass radius: past the rim (bevel, ring) into the gaps, for
+# Hough radii 0.85-1.2 x the true one (ours; one level at 1.08 r lay on a bright
+# bevel where the Hough circle had taken the bevel's inner edge)
+POLARITY_OUTSIDE_R = (1.0, 1.35)
 
 # --------------------------------------------------------------------------
 # Tiling (bounded memory for a full A4 at 600 dpi, 4960 x 7016 px)

@@ -522,9 +522,11 @@ def _hough_tiled(img, r_lo, r_hi, tile):
 def _polarity_sign(img, circles, polarity) -> float:
     """+1 for bright disks, -1 for dark ones: given, or measured on the first-pass circles.
 
-    The median grey level at half the radius is compared with that just
-    outside the rim (1.08 r), on up to 200 circles. A given polarity that
-    at least ``POLARITY_CONTRADICTION`` of ≥ ``POLARITY_MIN_SAMPLE`` circles
+    On up to 200 circles, the grey level at half the radius is compared with
+    the darkest and the brightest level just beyond the rim
+    (:func:`_polarity_diffs`): a bright disk's surroundings fall below it (the
+    gaps), a dark disk's rise above it. A given polarity that at least
+    ``POLARITY_CONTRADICTION`` of ≥ ``POLARITY_MIN_SAMPLE`` circles
     contradict is refused (it would fit the disks' surroundings).
     """
     diffs = _polarity_diffs(img, circles)
@@ -544,25 +546,38 @@ def _polarity_sign(img, circles, polarity) -> float:
 
 
 def _polarity_diffs(img, circles) -> np.ndarray:
-    """Inside-minus-outside grey level of up to 200 first-pass circles (see _polarity_sign)."""
+    """How much brighter than its surroundings each of up to 200 first-pass circles is.
+
+    Per circle, on 32 rays: the face level (the median at half the radius);
+    the darkest and the brightest level of each ray over POLARITY_OUTSIDE_R
+    x the radius (medians over the rays). The result is (face − darkest) −
+    (brightest − face), grey levels: positive for a disk brighter than the
+    gaps. One level at 1.08 r, as this was, lay on a bright bevel wherever the
+    Hough circle had locked onto the bevel's inner edge (0.85 r): bright disks
+    were read as dark and 26 % of them were lost.
+    """
     if len(circles) == 0:
         return np.zeros(0)
     rng = np.random.default_rng(0)
     pick = circles[rng.permutation(len(circles))[:200]]
     th = np.linspace(0, 2 * np.pi, 32, endpoint=False)
+    lo, hi = config.POLARITY_OUTSIDE_R
+    reach = np.linspace(lo, hi, 9)
     diffs = []
     rows, cols = img.shape
     for x, y, r in pick:
-        xi = x + 0.5 * r * np.cos(th)
-        yi = y + 0.5 * r * np.sin(th)
-        xo = x + 1.08 * r * np.cos(th)
-        yo = y + 1.08 * r * np.sin(th)
-        ok = (xo >= 0) & (xo <= cols - 1) & (yo >= 0) & (yo <= rows - 1)
+        xo = x + r * reach[:, None] * np.cos(th)  # (9, 32)
+        yo = y + r * reach[:, None] * np.sin(th)
+        ok = ((xo >= 0) & (xo <= cols - 1) & (yo >= 0) & (yo <= rows - 1)).all(axis=0)
         if ok.sum() < 8:
             continue
-        vin = img[np.rint(yi[ok]).astype(int), np.rint(xi[ok]).astype(int)].astype(float)
-        vout = img[np.rint(yo[ok]).astype(int), np.rint(xo[ok]).astype(int)].astype(float)
-        diffs.append(np.median(vin) - np.median(vout))
+        xi = x + 0.5 * r * np.cos(th[ok])
+        yi = y + 0.5 * r * np.sin(th[ok])
+        face = float(np.median(img[np.rint(yi).astype(int), np.rint(xi).astype(int)]))
+        out = img[np.rint(yo[:, ok]).astype(int), np.rint(xo[:, ok]).astype(int)].astype(float)
+        darkest = float(np.median(out.min(axis=0)))
+        brightest = float(np.median(out.max(axis=0)))
+        diffs.append((face - darkest) - (brightest - face))
     return np.asarray(diffs, dtype=float)
 
 

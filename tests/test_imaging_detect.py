@@ -367,6 +367,29 @@ def test_a_blurred_crystal_at_300_dpi_is_found_whole_and_nothing_between():
     assert cKDTree(xy).query(xy, k=2)[0][:, 1].min() >= 0.8 * 4.0 * px_per_mm
 
 
+def test_bright_bevels_under_an_even_lamp_are_bright_disks():
+    """Polished bevels, 0.2 mm, lit evenly (no lamp asymmetry): the bevels saturate all round.
+
+    Where the Hough pass took a bevel's inner edge (0.85 r), the one level the
+    polarity test read at 1.08 r lay on the bevel, brighter than the face: the
+    disks were read as dark, and 29-70 % of them were lost. Judged from the
+    darkest and brightest levels beyond the rim, they are bright: all found.
+    """
+    px_per_mm = 600 / 25.4
+    pk = dense_packing(800 / px_per_mm + 8.0, 800 / px_per_mm + 8.0, 4.0, 0.82, seed=2024)
+    style = ScanStyle(rim_profile="bright", rim_width_mm=(0.2, 0.2), lamp_asymmetry=0.0)
+    img, truth = render_scan(pk, (800, 800), dpi=600, origin_mm=(4.0, 4.0), seed=2025,
+                             style=style)
+    det = detect_disks(img, 600, 4.0)
+    assert det.attrs["params"]["polarity"] == "bright"
+    m = match(det, truth)
+    assert m["recall"] == 1.0 and m["false"] == 0, m
+    # the same scan inverted is dark disks on a bright ground
+    dark = detect_disks(255 - img, 600, 4.0)
+    assert dark.attrs["params"]["polarity"] == "dark"
+    assert match(dark, truth)["recall"] == 1.0
+
+
 def test_saturation_level_needs_a_pile_up():
     """The largest level is a saturation only when pixels pile up at it."""
     rng = np.random.default_rng(3)
