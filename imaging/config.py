@@ -208,12 +208,13 @@ CONTACT_AGREE_SIGMAS = 1.5  # (see above)
 # are right it lies within 0.3 spreads of zero, up to 1 spread at noise 8; ours)
 CONTACT_FIT_OFF_SPREADS = 2.0
 # ... provided the common offset's pile is at most this many times as wide as the
-# fits' (ours: 1.1 at most where the fits were wrong, blur 3 px and a 0.15 mm ramp;
-# 6-12 for default-look disks held apart at equal gaps of 0.05-0.15 mm, where the
-# fits were right and the contacts read the gaps as disk: radii +0.2 to +1.4 px)
+# fits' (ours: 1.1 where the fits were wrong on blur 3 px and a 0.15 mm ramp, 2.1 on
+# an evenly lit 0.2 mm ramp, whose fits were 0.7 px short: ρ −0.031; 6-12 for
+# default-look disks held apart at equal gaps of 0.05-0.15 mm, where the fits were
+# right and the contacts read the gaps as disk: radii +0.2 to +1.4 px)
 # (a fits' pile that far off zero *below* it means overlapping disks: the contacts
 # are then taken whatever CONTACT_AGREE_SIGMAS says; imaging.contact_outline)
-CONTACT_OFF_ZERO_RATIO = 2.0
+CONTACT_OFF_ZERO_RATIO = 3.0
 CONTACT_MIN_DISKS = 20  # fewer disks or neighbour pairs: no contact outline (ours)
 
 # --------------------------------------------------------------------------

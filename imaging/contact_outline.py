@@ -33,7 +33,8 @@ of the two piles or the fits' pile lies more than ``CONTACT_FIT_OFF_SPREADS``
 of its spreads off zero while the common offset's pile is at most
 ``CONTACT_OFF_ZERO_RATIO`` times as wide (fitted radii alike but all wrong: a
 0.15 mm ramp read as one step, its pile at +2.95 px with a spread of 0.15 px,
-the common offset's 0.16 px; disks of rims that differ, held apart at equal
+the common offset's 0.16 px; an evenly lit 0.2 mm ramp, its fits 0.7 px short,
+2.1 times as wide; disks of rims that differ, held apart at equal
 gaps, give a fits' pile off zero too, but the common offset's 6-12 times as
 wide). Fits whose pile lies that far below zero make the disks overlap, which
 hard disks cannot: the common offset, whose touching pairs just touch, is then

@@ -96,6 +96,26 @@ def test_contacts_overrule_fits_that_make_the_disks_overlap_however_far_off():
     assert out is not None and not out.used
 
 
+def test_contacts_overrule_alike_wrong_fits_twice_as_sharp():
+    """Fits alike but 0.7 px short, their pile 2.2 times as sharp as the common offset's.
+
+    An evenly lit 0.2 mm ramp (found by switching off the lamp asymmetry):
+    common-offset spread 0.36 px, the fits' 0.17 px, their pile 9 spreads off
+    zero; at most twice as wide, the contacts were refused and ρ came out
+    −0.031. Up to three times is taken (disks held apart at equal gaps give
+    6-12 times, and are still refused: the test below).
+    """
+    rng = np.random.default_rng(4)
+    xy, r = _touching()
+    steep = r - 1.4 + 0.25 * rng.standard_normal(len(r))
+    fit = r - 0.7 + 0.11 * rng.standard_normal(len(r))
+    out = contact_outline(xy[:, 0], xy[:, 1], steep, fit, sigma=1.5)
+    assert out is not None
+    assert 2.0 < out.spread_px / out.fit_spread_px <= config.CONTACT_OFF_ZERO_RATIO
+    assert abs(out.fit_pile_px) > config.CONTACT_FIT_OFF_SPREADS * out.fit_spread_px
+    assert out.used and out.offset_px == pytest.approx(1.4, abs=0.15)
+
+
 def test_contacts_leave_right_fits_of_rims_that_differ_alone():
     """Rim widths drawn per disk (steepest edge 2.4-4.7 px inside), the fits right.
 
