@@ -553,8 +553,8 @@ def _polarity_diffs(img, circles) -> np.ndarray:
     x the radius (medians over the rays). The result is (face − darkest) −
     (brightest − face), grey levels: positive for a disk brighter than the
     gaps. One level at 1.08 r, as this was, lay on a bright bevel wherever the
-    Hough circle had locked onto the bevel's inner edge (0.85 r): bright disks
-    were read as dark and 26 % of them were lost.
+    Hough circle had locked onto the bevel's inner edge (0.85 r): evenly lit
+    bright bevels were read as dark disks, and 29-70 % of them were lost.
     """
     if len(circles) == 0:
         return np.zeros(0)
@@ -614,8 +614,9 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     # the silhouette beyond the steepest edge, for candidates refined in a batch
     # too small to measure the rims on (imaging.refine: the rims are machined alike)
     fitted = (res[:, 8] == OK) & np.isfinite(res[:, 2] - steep)
-    offset = float(np.median(res[fitted, 2] - steep[fitted])) if sigma is not None and \
-        fitted.any() else None
+    offset = None
+    if sigma is not None and fitted.any():
+        offset = float(np.median(res[fitted, 2] - steep[fitted]))
     first = circles
     # disks the first pass missed: bright regions no accepted circle covers,
     # judged against the same population reference
