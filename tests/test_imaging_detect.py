@@ -273,6 +273,20 @@ def test_a_candidate_far_from_its_disk_is_refined_again():
     assert m["recall"] == 1.0 and m["false"] == 0, m
 
 
+def _swept_scene(side_px, dpi, d_mm, phi, seed, **style):
+    """A scan of the random sweep of looks that found a failure: (image, truth).
+
+    A ``side_px`` square at ``dpi`` of a ``dense_packing`` of ``d_mm`` disks at
+    ``phi`` (seed ``seed``), one diameter of it beyond every border, rendered
+    with seed + 1 and ``ScanStyle(**style)``.
+    """
+    px_per_mm = dpi / 25.4
+    pk = dense_packing(side_px / px_per_mm + 2 * d_mm, side_px / px_per_mm + 2 * d_mm, d_mm,
+                       phi, seed=seed)
+    return render_scan(pk, (side_px, side_px), dpi=dpi, origin_mm=(d_mm, d_mm), seed=seed + 1,
+                       style=ScanStyle(**style))
+
+
 def test_deepest_points_split_touching_disks():
     """Three touching disks in one region of disk material: a candidate for each.
 
@@ -306,15 +320,10 @@ def test_second_pass_finds_three_touching_disks_the_hough_pass_missed():
     them, whose refinement failed: recall 0.982 and no hole listed. With a
     candidate at each deepest point a radius from the deeper ones, all found.
     """
-    px_per_mm = 600 / 25.4
-    pk = dense_packing(1322 / px_per_mm + 8.0, 1322 / px_per_mm + 8.0, 4.0, 0.79724888,
-                       seed=344550)
-    style = ScanStyle(face_sd=0.07755382, rim_width_mm=(0.10562672, 0.13531055),
-                      vignetting=0.24072938, scan_drift=0.05752312, blur_mm=0.08819356,
-                      read_noise=5.23595612, polarity="dark", rim_profile="none",
-                      jpeg_quality=50)
-    img, truth = render_scan(pk, (1322, 1322), dpi=600, origin_mm=(4.0, 4.0), seed=344551,
-                             style=style)
+    img, truth = _swept_scene(1322, 600, 4.0, 0.79724888, 344550, face_sd=0.07755382,
+                              rim_width_mm=(0.10562672, 0.13531055), vignetting=0.24072938,
+                              scan_drift=0.05752312, blur_mm=0.08819356, read_noise=5.23595612,
+                              polarity="dark", rim_profile="none", jpeg_quality=50)
     m = match(detect_disks(img, 600, 4.0), truth)
     assert m["recall"] == 1.0 and m["false"] == 0, m
 
@@ -328,15 +337,10 @@ def test_a_missed_disk_refined_alone_takes_the_scans_rim_offset():
     rims on, its radius stayed at the face edge, 0.84 r, and the radius window
     rejected it (listed as a hole). With the first pass's median offset, found.
     """
-    px_per_mm = 800 / 25.4
-    pk = dense_packing(1322 / px_per_mm + 6.0, 1322 / px_per_mm + 6.0, 3.0, 0.76217632,
-                       seed=70638)
-    style = ScanStyle(face_sd=0.17339459, rim_width_mm=(0.21717269, 0.31526177),
-                      vignetting=0.03444633, scan_drift=0.05098576, blur_mm=0.08837129,
-                      read_noise=1.36912500, polarity="dark", texture_kind="brushed",
-                      jpeg_quality=84)
-    img, truth = render_scan(pk, (1322, 1322), dpi=800, origin_mm=(3.0, 3.0), seed=70639,
-                             style=style)
+    img, truth = _swept_scene(1322, 800, 3.0, 0.76217632, 70638, face_sd=0.17339459,
+                              rim_width_mm=(0.21717269, 0.31526177), vignetting=0.03444633,
+                              scan_drift=0.05098576, blur_mm=0.08837129, read_noise=1.36912500,
+                              polarity="dark", texture_kind="brushed", jpeg_quality=84)
     m = match(detect_disks(img, 800, 3.0), truth)
     assert m["recall"] == 1.0 and m["false"] == 0, m
 
@@ -352,19 +356,15 @@ def test_a_blurred_crystal_at_300_dpi_is_found_whole_and_nothing_between():
     score 0.03-0.05 between the disks, 1.1 r from them, go (hard disks cannot
     overlap so): recall 1.0, no false detection.
     """
-    px_per_mm = 300 / 25.4
-    pk = dense_packing(661 / px_per_mm + 8.0, 661 / px_per_mm + 8.0, 4.0, 0.82446669,
-                       seed=443697)
-    style = ScanStyle(face_sd=0.09903998, rim_width_mm=(0.14297024, 0.19767854),
-                      vignetting=0.34910603, scan_drift=0.11298357, blur_mm=0.20826276,
-                      read_noise=4.61410372, rim_profile="bright")
-    img, truth = render_scan(pk, (661, 661), dpi=300, origin_mm=(4.0, 4.0), seed=443698,
-                             style=style)
+    img, truth = _swept_scene(661, 300, 4.0, 0.82446669, 443697, face_sd=0.09903998,
+                              rim_width_mm=(0.14297024, 0.19767854), vignetting=0.34910603,
+                              scan_drift=0.11298357, blur_mm=0.20826276, read_noise=4.61410372,
+                              rim_profile="bright")
     det = detect_disks(img, 300, 4.0)
     m = match(det, truth)
     assert m["recall"] == 1.0 and m["false"] == 0, m
     xy = det[["x_px", "y_px"]].to_numpy()  # no two circles overlap by 20 % of d
-    assert cKDTree(xy).query(xy, k=2)[0][:, 1].min() >= 0.8 * 4.0 * px_per_mm
+    assert cKDTree(xy).query(xy, k=2)[0][:, 1].min() >= 0.8 * 4.0 * 300 / 25.4
 
 
 def test_bright_bevels_under_an_even_lamp_are_bright_disks():
@@ -375,11 +375,8 @@ def test_bright_bevels_under_an_even_lamp_are_bright_disks():
     disks were read as dark, and 29-70 % of them were lost. Judged from the
     darkest and brightest levels beyond the rim, they are bright: all found.
     """
-    px_per_mm = 600 / 25.4
-    pk = dense_packing(800 / px_per_mm + 8.0, 800 / px_per_mm + 8.0, 4.0, 0.82, seed=2024)
-    style = ScanStyle(rim_profile="bright", rim_width_mm=(0.2, 0.2), lamp_asymmetry=0.0)
-    img, truth = render_scan(pk, (800, 800), dpi=600, origin_mm=(4.0, 4.0), seed=2025,
-                             style=style)
+    img, truth = _swept_scene(800, 600, 4.0, 0.82, 2024, rim_profile="bright",
+                              rim_width_mm=(0.2, 0.2), lamp_asymmetry=0.0)
     det = detect_disks(img, 600, 4.0)
     assert det.attrs["params"]["polarity"] == "bright"
     m = match(det, truth)
