@@ -17,9 +17,12 @@ scans, polarity) and the lamp (falloff up to ±20 % and drift up to ±20 %).
 Each scan is a square of 14 diameters (600-2200 px). Per scan: truth disks
 not cut by the border, recall, false detections, centre RMSE (px), ρ bias of
 the detected radii and, as the baseline, of the nominal diameter, against the
-truth in the same region (spec §5), and where the radii came from. Then the
-totals against the issue's goals (recall ≥ 99.9 %, false ≤ 0.1 %, |ρ bias| ≤
-0.002).
+truth in the same region (spec §5), the radius bias and per-disk scatter
+(px), and where the radii came from. Then the totals against the issue's
+goals (recall ≥ 99.9 %, false ≤ 0.1 %, |ρ bias| ≤ 0.002). The measuring region
+is 8 d square (the spec's 3 d margins), ~65 disks: a per-disk radius scatter
+s alone moves ρ by about 2ρ s / (r √65), 0.0013 for s = 0.3 px on 4 mm disks at
+600 dpi, which is why the one-factor table uses larger scans.
 """
 
 from __future__ import annotations
@@ -84,6 +87,7 @@ def run_scan(case: dict) -> dict:
     row["time_s"] = time.perf_counter() - t
     sc = score_detection(det, truth, 0.3 * r)
     row.update(n=sc["n"], recall=sc["recall"], false=sc["false"], rmse=sc["rmse"],
+               rbias=float(sc["dr"].mean()), rsd=float(sc["dr"].std()),
                outline=det.attrs["params"]["outline_source"])
     reg = default_scan_region(truth, img.shape, 2 * r)
     if reg is None:  # 14 d at 1200 dpi and 8 mm exceeds 2200 px: too small for the margins
@@ -111,7 +115,8 @@ def main(argv=None) -> int:
         print(f"{k:3d} {r['dpi']:5.0f} dpi {r['d_mm']:.0f} mm ρ {r['phi']:.3f} {r['rim']:6s} "
               f"{r['rim_mm']:.2f} mm blur {r['blur_px']:.2f} px noise {r['noise']:.1f} "
               f"jpeg {r['jpeg']!s:>2} {r['polarity']:6s} | n {r['n']:4d} recall "
-              f"{r['recall']:.4f} false {r['false']} rmse {r['rmse']:.3f} ρ bias "
+              f"{r['recall']:.4f} false {r['false']} rmse {r['rmse']:.3f} dr "
+              f"{r['rbias']:+.3f} ± {r['rsd']:.3f} px ρ bias "
               f"{r['rho_bias']:+.4f} (nominal {r['rho_nom_bias']:+.4f}) {r['outline']}",
               flush=True)
     df = pd.DataFrame(rows)
@@ -123,6 +128,9 @@ def main(argv=None) -> int:
           f"(recall {1 - missed / n:.5f}), {int(df['false'].sum())} false")
     print(f"|ρ bias| ≤ 0.002 in {int((rho.abs() <= 0.002).sum())} of {len(rho)} scans with a "
           f"region; median {rho.median():+.4f}, range {rho.min():+.4f} to {rho.max():+.4f}")
+    print(f"radius bias, median over the scans {df.rbias.median():+.3f} px (range "
+          f"{df.rbias.min():+.3f} to {df.rbias.max():+.3f}); per-disk scatter, median "
+          f"{df.rsd.median():.3f} px")
     print(f"baseline, ρ at the nominal diameter: ≤ 0.002 in {int((nom.abs() <= 0.002).sum())} "
           f"of {len(nom)}, median {nom.median():+.4f}")
     print(f"(wall time {time.perf_counter() - t0:.0f} s)")
