@@ -37,6 +37,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_voronoi.py
 	$(PY) benchmarks/bench_engine.py
 	$(PY) benchmarks/bench_detect.py
+	$(PY) benchmarks/sweep_looks.py
 	$(PY) benchmarks/bench_stats.py
 	$(PY) benchmarks/bench_roundtrip.py
 
