@@ -176,7 +176,7 @@ def contact_outline(
     spread, fit_spread = _spread(g_steep), _spread(g_fit)
     # contacts seen: a sharp pile, where a blurred profile leaves the outline open
     sharp = spread <= config.CONTACT_SPREAD_SIGMAS * sigma
-    seen = sharp and abs(offset - fit_offset) <= config.CONTACT_AGREE_SIGMAS * sigma
+    agree = abs(offset - fit_offset) <= config.CONTACT_AGREE_SIGMAS * sigma
     # the fits contradicted: their own pile lies off zero by more than its width
     # allows (their radii are alike but all wrong: a 0.15 mm ramp read as a step),
     # and the common offset's pile is about as sharp (disks of per-disk rim widths
@@ -187,5 +187,5 @@ def contact_outline(
     # common offset, whose touching pairs just touch, is then nearer the truth however
     # far it lies from the fits (a 4.9 px blur put them 6.9 px out, 4.6 σ)
     overlap = off_zero and fit_pile < 0.0
-    used = bool((seen and (spread < fit_spread or off_zero)) or (sharp and overlap))
+    used = bool(sharp and ((agree and (spread < fit_spread or off_zero)) or overlap))
     return ContactOutline(offset, spread, fit_spread, fit_pile, fit_offset, used)

@@ -92,12 +92,13 @@ Pipeline
    ring, or a ramp, reads as one blurred step with a larger σ). A dense
    packing's touching pairs then measure it: with the steepest-edge radii and
    one offset common to all disks, the N lowest gaps between neighbours (N
-   disks) pile up at twice that offset. The radii become steepest edge + offset when that
-   pile is sharper than the one the rim fits' radii give (or those lie off
-   zero and this pile is at most twice as wide: the fits alike but all
-   wrong), narrower than 0.5 σ and within 1.5 σ
-   of the fits' median offset; else the rim fits stand. The sidecar records
-   which (``outline_source``) and both offsets.
+   disks) pile up at twice that offset. The radii become steepest edge +
+   offset when that pile is narrower than 0.5 σ and either lies within 1.5 σ
+   of the fits' median offset and is sharper than the one the rim fits' radii
+   give (or those lie off zero and this pile is at most three times as wide:
+   the fits alike but all wrong), or the fits' pile lies that far below zero
+   (the fitted disks overlap, which hard disks cannot); else the rim fits
+   stand. The sidecar records which (``outline_source``) and both offsets.
 
 Accuracy (``benchmarks/bench_detect.py``, default realism): centre RMSE
 ~0.028 px, radius bias ~+0.002 px (ρ bias −0.0002); without a chamfer
@@ -873,8 +874,7 @@ def _material_candidates(shape, small, sign, accepted, sizes, face, gap):
 
 
 def _deepest_points(dt, deep, spacing):
-    """Points (N, 2) (row, column) of ``deep``, deepest first, each at least
-    ``spacing`` px from those before.
+    """Points (N, 2) (row, column) of ``deep``, deepest first, ≥ ``spacing`` px from earlier ones.
 
     ``dt``: the distance transform whose ``deep`` pixels are candidate centres.
     One deep region may hold several missed disks that touch: three touching
