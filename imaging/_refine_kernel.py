@@ -24,6 +24,30 @@ FIT_FAILED = 3
 
 
 @njit(cache=True)
+def _ray_noise(px, py, keep, a, b, r, n_rays):
+    """The part of the edge points' scatter about the circle (a, b, r) that is noise (px).
+
+    Half the mean square difference of the residuals of kept rays ``lag``
+    apart (a variogram at the shortest lag whose rays sample different
+    pixels, >= 2 px apart on the rim): the pixel noise differs from ray to
+    ray, while what the disk's shape or lighting does to the edge (a ramp's
+    shading, a tilt) varies smoothly round the rim and cancels in the
+    difference. NaN with fewer than 4 such pairs.
+    """
+    lag = max(1, int(np.ceil(2.0 * n_rays / (2.0 * np.pi * max(r, 1e-9)))))
+    acc = 0.0
+    cnt = 0
+    for j in range(n_rays):
+        i = (j + lag) % n_rays
+        if keep[j] and keep[i]:
+            dj = np.sqrt((px[j] - a) ** 2 + (py[j] - b) ** 2) - r
+            di = np.sqrt((px[i] - a) ** 2 + (py[i] - b) ** 2) - r
+            acc += (dj - di) ** 2
+            cnt += 1
+    return np.sqrt(0.5 * acc / cnt) if cnt >= 4 else np.nan
+
+
+@njit(cache=True)
 def _segment_inside(xa, ya, xb, yb, w, h):
     """True when the segment (xa, ya)-(xb, yb) lies where bilinear sampling of a
     (h, w) image is defined (both ends in [0, w - 1) x [0, h - 1), px)."""
@@ -136,7 +160,7 @@ def refine_circles(
     n_gn,
     min_rays,
 ):
-    """Refine circles (x0, y0, r0) in ``img``; return an (N, 9) float64 array per disk.
+    """Refine circles (x0, y0, r0) in ``img``; return an (N, 10) float64 array per disk.
 
     Parameters (px unless noted)
     ----------
@@ -155,13 +179,14 @@ def refine_circles(
 
     Returns
     -------
-    ndarray (N, 9): x, y, r, rays kept, rays valid (inside the image), rms
-    residual (px), face level, background level, status (see module codes).
-    Levels are in units of ``sign * img``.
+    ndarray (N, 10): x, y, r, rays kept, rays valid (inside the image), rms
+    residual (px), face level, background level, status (see module codes),
+    and the residuals' ray-to-ray noise (px; :func:`_ray_noise`). Levels are
+    in units of ``sign * img``.
     """
     n = x0.shape[0]
     h, w = img.shape
-    out = np.zeros((n, 9))
+    out = np.zeros((n, 10))
     inside_px = 3.0  # inside level measured 1.5-3 px inside the edge
     cos_t = np.empty(n_rays)
     sin_t = np.empty(n_rays)
@@ -333,5 +358,6 @@ def refine_circles(
         out[k, 2] = r
         out[k, 3] = n_keep
         out[k, 5] = np.sqrt(ss / max(n_keep, 1))
+        out[k, 9] = _ray_noise(px, py, keep, a, b, r, n_rays)
         out[k, 8] = OK if ok else FIT_FAILED
     return out

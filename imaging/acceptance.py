@@ -74,7 +74,7 @@ def population_reference(res: np.ndarray, sizes: DiskSizes) -> Reference:
 
     Parameters
     ----------
-    res : ndarray, shape (N, 9)
+    res : ndarray, shape (N, 10)
         Output of :func:`imaging._refine_kernel.refine_circles` (after the
         outer-edge step): x, y, r, rays kept, rays valid, rms (px), face and
         background levels, status.
@@ -105,7 +105,7 @@ def score_candidates(
 
     Parameters
     ----------
-    res : ndarray, shape (N, 9)
+    res : ndarray, shape (N, 10)
         Refined candidates (see :func:`population_reference`).
     circles : ndarray, shape (N, 3)
         Their first-pass circles (x, y, r in px).

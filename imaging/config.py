@@ -98,6 +98,20 @@ RAY_STEP_PX = 0.25  # sampling step along a ray (notes)
 # length (px) on either side of the sample: smooths pixel noise; symmetric, so
 # it does not move a symmetric edge (ours).
 PROFILE_BOX_PX = 1.0
+# ... widened on a noisy image (imaging.refine.fine_box): the centre's noise
+# share, 2 x the edge points' ray-to-ray scatter / sqrt(rays kept), is held to
+# FINE_NOISE_TARGET_SIGMA x the image's blur σ (0.025 px at the 600 dpi default
+# σ of 1.2 px, half the issue-13 centre goal of 0.05 px, the other half left to
+# the edge's shape; in units of σ because the edges' scatter grows with the
+# blur, as a 2400 dpi scan's σ of 4.7 px shows). The scatter falls about as
+# 1 / box (measured: 0.36 -> 0.20 px, box 1 -> 2 px, read noise 8), so the box
+# grows in proportion to the excess. Step edges only (rim family flat): a
+# ramp's steepest point is a plateau the box moves along
+FINE_NOISE_TARGET_SIGMA = 0.02
+# ... at most this x PROFILE_BOX_PX: a longer box reaches across a chamfer ring
+# (at 2 px on every look, a 0.1 mm bright bevel's radius bias went +0.010 ->
+# +0.032 px, measured)
+FINE_BOX_MAX_FACTOR = 2.0
 # A ray is kept only if, just outside its edge, the profile reaches the dark
 # background and stays there: otherwise it ran into a touching neighbour.
 OUTSIDE_CHECK_PX = 4.0  # how far beyond the edge the profile must stay dark (ours, ~3 blur σ)

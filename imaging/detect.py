@@ -40,7 +40,8 @@ Pipeline
    releases the GIL, run over chunks of disks in threads). Coarse pass: 48
    rays over ±0.2 r around the Hough circle. Fine pass: 128 rays over
    ±2.5 px around the coarse circle, 0.25 px steps, the steepest drop of each
-   ray located to a sub-sample by a parabola, rays whose outside does not
+   ray located to a sub-sample by a parabola (derivative boxes 1 px, up to
+   2 px on a noisy scan: :func:`imaging.refine.fine_box`), rays whose outside does not
    reach the dark background and stay there rejected (a touching neighbour,
    dust, the border), then a geometric least-squares circle fit
    (Gauss-Newton) with MAD outlier rejection, three rounds.
@@ -179,6 +180,7 @@ class DetectorParams:
     tile_core_px: int
     rms_scale_px: float  # fit-residual scale of the score, measured on this image
     blur_sigma_px: float | None  # the image's edge blur σ, measured (None: too few disks)
+    edge_box_px: float  # the fine pass's derivative boxes (px; longer on a noisy image)
     outline: str  # the rule asked for: "auto" (contacts where they tell better) or "rim"
     # where the radii came from: "rim fits" (each disk's rim profile) or "contacts"
     # (steepest edge + one offset from the touching pairs; imaging.contact_outline)
@@ -599,7 +601,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     ``contacts``: whether the touching pairs may give the outline (``outline="auto"``).
 
     Returns (DataFrame, n rejected, measured, holes): ``measured`` holds what
-    was measured on this image (``rms_scale_px``, ``blur_sigma_px``),
+    was measured on this image (``rms_scale_px``, ``blur_sigma_px``, ``edge_box_px``),
     ``holes`` (M, 3) the fill-in candidates that were not accepted and that
     no accepted disk covers.
     """
@@ -608,8 +610,8 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     r_exp = expected_radius(circles[:, 2], sizes)
     scale = _scan_scale(sizes)
     outline = outline_image(img, gamma)  # once per scan: the outline fits' image
-    res, sigma, steep = (refine_two_pass(img, sign, circles, r_exp, scale, outline) if n0
-                         else (np.zeros((0, 9)), None, np.zeros(0)))
+    res, sigma, steep, box = (refine_two_pass(img, sign, circles, r_exp, scale, outline) if n0
+                              else (np.zeros((0, 10)), None, np.zeros(0), None))
     ref = population_reference(res, sizes)
     score, good = score_candidates(res, circles, r_exp, sizes, ref, floor, r_steep=steep)
     # the silhouette beyond the steepest edge, for candidates refined in a batch
@@ -625,8 +627,8 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     holes = np.zeros((0, 3))
     if len(extra):
         r_exp2 = expected_radius(extra[:, 2], sizes)
-        (res2, _, steep2), extra = _refine_candidates(img, sign, extra, r_exp2, scale, outline,
-                                                      offset)
+        (res2, _, steep2, _), extra = _refine_candidates(img, sign, extra, r_exp2, scale,
+                                                         outline, offset, box)
         score2, good2 = score_candidates(res2, extra, r_exp2, sizes, ref, floor, r_steep=steep2)
         res = np.concatenate([res, res2])
         steep = np.concatenate([steep, steep2])
@@ -646,8 +648,8 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
         )
         if len(extra):
             r_exp3 = expected_radius(extra[:, 2], sizes)
-            (res3, _, steep3), extra = _refine_candidates(img, sign, extra, r_exp3, scale,
-                                                          outline, offset)
+            (res3, _, steep3, _), extra = _refine_candidates(img, sign, extra, r_exp3, scale,
+                                                             outline, offset, box)
             score3, good3 = score_candidates(
                 res3, extra, r_exp3, sizes, ref, floor, judge_contrast=False, r_steep=steep3
             )
@@ -699,6 +701,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     measured = {
         "rms_scale_px": ref.rms_scale_px,
         "blur_sigma_px": sigma,
+        "edge_box_px": config.PROFILE_BOX_PX if box is None else box,
         "outline_source": "contacts" if use_contacts else "rim fits",
         "contact_offset_px": None if contact is None else contact.offset_px,
         "rim_fit_offset_px": None if contact is None else contact.fit_offset_px,
@@ -711,9 +714,11 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     return df, n0 - len(df), measured, holes
 
 
-def _refine_candidates(img, sign, circles, radius, scale, outline, offset=None):
+def _refine_candidates(img, sign, circles, radius, scale, outline, offset=None, box=None):
     """Refine fill-in or second-pass candidates (N, 3): (a Refined, circles (N, 3)).
 
+    ``box``: the first pass's fine derivative boxes (px; None: measured on the
+    batch), so that the candidates' edges are found as the others' were.
     ``offset``: the first pass's median silhouette offset beyond the steepest
     edge (px; None: not measured). A batch of candidates too small to measure
     the rims on (fewer than RIM_MIN_DISKS) takes it, as a disk without clean
@@ -732,7 +737,7 @@ def _refine_candidates(img, sign, circles, radius, scale, outline, offset=None):
     measures from (the region's centre is no circle's).
     """
     def refine(c, r):
-        out = refine_two_pass(img, sign, c, r, scale, outline)
+        out = refine_two_pass(img, sign, c, r, scale, outline, box)
         if out.sigma is None and offset is not None:
             ok = out.res[:, 8] == OK
             out.res[ok, 2] = out.steepest_r[ok] + offset
@@ -745,7 +750,7 @@ def _refine_candidates(img, sign, circles, radius, scale, outline, offset=None):
     if not len(again):
         return first, circles
     start = np.column_stack([res[again, :2], circles[again, 2]])
-    res2, _, steep2 = refine(start, np.broadcast_to(radius, len(res))[again])
+    res2, _, steep2, _ = refine(start, np.broadcast_to(radius, len(res))[again])
     stays = (res2[:, 8] == OK) & (
         np.hypot(res2[:, 0] - start[:, 0], res2[:, 1] - start[:, 1]) <= 0.5 * config.FINE_BAND_PX)
     res, steep, circles = res.copy(), first.steepest_r.copy(), circles.copy()

@@ -26,6 +26,7 @@ from imaging.scanfile import linearize, tone_full_scale
 __all__ = [
     "OutlineImage",
     "Refined",
+    "fine_box",
     "outline_image",
     "refine_two_pass",
     "run_chunks",
@@ -50,13 +51,15 @@ class OutlineImage(NamedTuple):
 class Refined(NamedTuple):
     """What :func:`refine_two_pass` measured of each circle."""
 
-    #: the kernel output (N, 9): centre, radius (px; at the outer silhouette), fit
+    #: the kernel output (N, 10): centre, radius (px; at the outer silhouette), fit
     #: residuals, face and background levels, status (see :mod:`imaging._refine_kernel`)
     res: np.ndarray
     #: the image's blur σ measured on the rims (px; None when too few disks had a clean rim)
     sigma: float | None
     #: (N,) radius at the steepest edge (px), before the move to the silhouette
     steepest_r: np.ndarray
+    #: length of the fine pass's derivative boxes (px; :func:`fine_box`)
+    box_px: float
 
 
 def outline_image(img: np.ndarray, gamma: float = 1.0) -> OutlineImage:
@@ -85,14 +88,39 @@ def saturation_level(img: np.ndarray) -> float:
     return float(hi) if piled else np.inf
 
 
-def _refine(img, sign, circles, band, n_rays, step=config.RAY_STEP_PX):
+def _refine(img, sign, circles, band, n_rays, step=config.RAY_STEP_PX, box=config.PROFILE_BOX_PX):
     """Run the refinement kernel over all circles, split across threads (the kernel is nogil)."""
     c = np.ascontiguousarray(circles, dtype=np.float64)
     band = np.ascontiguousarray(band, dtype=np.float64)
-    return run_chunks(lambda sl: _refine_chunk(img, sign, c[sl], band[sl], n_rays, step), len(c))
+    return run_chunks(lambda sl: _refine_chunk(img, sign, c[sl], band[sl], n_rays, step, box),
+                      len(c))
 
 
-def _refine_chunk(img, sign, c, band, n_rays, step):
+def fine_box(fine: np.ndarray, sigma: float) -> float:
+    """Length (px) of the derivative boxes for the fine pass, from a fine pass's edge scatter.
+
+    ``fine`` (N, 10): :func:`imaging._refine_kernel.refine_circles` output
+    with boxes of ``PROFILE_BOX_PX``; ``sigma``: the image's blur σ (px). The
+    noise share of a circle's centre error is 2 x the noise of its edge
+    points (their ray-to-ray scatter, the kernel's last column) / sqrt(rays
+    kept) (a least-squares circle through n points scattered by s: s
+    sqrt(2 / n) per coordinate). A scatter that varies smoothly round the rim
+    (a ramp's shading) is no noise, and a longer box would not average it out
+    but move the edge with it. When the median over the disks exceeds
+    ``FINE_NOISE_TARGET_SIGMA`` x σ the boxes grow in proportion, up to
+    ``FINE_BOX_MAX_FACTOR`` x (see :mod:`imaging.config`). A sharp, clean scan
+    keeps ``PROFILE_BOX_PX``; read noise 8 on a 600 dpi scan takes 2 px.
+    """
+    ok = (fine[:, 8] == OK) & (fine[:, 3] > 0) & np.isfinite(fine[:, 9])
+    if not ok.any():
+        return config.PROFILE_BOX_PX
+    noise = float(np.median(2.0 * fine[ok, 9] / np.sqrt(fine[ok, 3])))
+    target = config.FINE_NOISE_TARGET_SIGMA * sigma
+    grow = min(max(noise / target, 1.0), config.FINE_BOX_MAX_FACTOR)
+    return config.PROFILE_BOX_PX * grow
+
+
+def _refine_chunk(img, sign, c, band, n_rays, step, box):
     return refine_circles(
         img,
         float(sign),
@@ -102,7 +130,7 @@ def _refine_chunk(img, sign, c, band, n_rays, step):
         band,
         int(n_rays),
         float(step),
-        max(1, round(config.PROFILE_BOX_PX / step)),
+        max(1, round(box / step)),
         config.OUTSIDE_CHECK_PX,
         config.OUTSIDE_DARK_FRACTION,
         config.EDGE_MIN_CONTRAST_FRACTION,
@@ -114,12 +142,15 @@ def _refine_chunk(img, sign, c, band, n_rays, step):
     )
 
 
-def refine_two_pass(img, sign, circles, radius, px_per_mm=None, outline=None):
+def refine_two_pass(img, sign, circles, radius, px_per_mm=None, outline=None, box_px=None):
     """Coarse pass (few rays, wide band) then fine pass (many rays, narrow band), outer edge.
 
     ``radius``: expected radius (px), scalar or one per circle. Returns a
-    :class:`Refined`: the kernel output (N, 9), the image's blur σ (px)
-    measured on the rims and the steepest-edge radii. ``px_per_mm``: the scan's
+    :class:`Refined`: the kernel output (N, 10), the image's blur σ (px)
+    measured on the rims, the steepest-edge radii and the fine boxes' length.
+    ``box_px``: that length (px); None: ``PROFILE_BOX_PX``, widened on a noisy
+    image by :func:`fine_box` (measured on these circles, so pass the scan's
+    value for a small batch of candidates). ``px_per_mm``: the scan's
     scale (None for a photo without one), which bounds the blur and the rim
     width searched in mm as well as in px.
     ``outline``: the scan's :class:`OutlineImage` (None: made from ``img``,
@@ -135,20 +166,37 @@ def refine_two_pass(img, sign, circles, radius, px_per_mm=None, outline=None):
     ok = coarse[:, 8] == OK
     start = np.where(ok[:, None], coarse[:, :3], circles)
     band = np.where(ok, config.FINE_BAND_PX, wide)
-    fine = _refine(img, sign, start, band, config.N_RAYS)
     outline = outline_image(img) if outline is None else outline
-    if outline.gamma == 1.0:
-        out, sigma = _outer_edge(img, sign, fine, radius, px_per_mm, outline.saturation)
-    else:
+
+    def fine_and_outer(box, setup=None):
+        fine = _refine(img, sign, start, band, config.N_RAYS, box=box)
+        if outline.gamma == 1.0:
+            return (fine, *_outer_edge(img, sign, fine, radius, px_per_mm, outline.saturation,
+                                       setup))
         lin = fine.copy()  # the face and background levels in the same linear units
         for col in (6, 7):
             lin[:, col] = sign * linearize(sign * fine[:, col], outline.gamma, outline.full)
-        out, sigma = _outer_edge(outline.image, sign, lin, radius, px_per_mm, outline.saturation)
+        out, *measured = _outer_edge(outline.image, sign, lin, radius, px_per_mm,
+                                     outline.saturation, setup)
         out[:, 6:8] = fine[:, 6:8]  # scoring compares the stored levels
-    return Refined(out, sigma, fine[:, 2].copy())
+        return fine, out, *measured
+
+    given = box_px is not None
+    box_px = box_px if given else config.PROFILE_BOX_PX
+    fine, out, sigma, mode, setup = fine_and_outer(box_px)
+    # a noisy image's step edges: longer boxes (fine_box), with the rim setup
+    # just measured (the blur and the family are the image's, not the box's);
+    # not a ramp's, whose steepest point a longer box moves along the ramp
+    # (measured: a 0.3 mm ramp's rho bias -0.0025 -> -0.0051 at 2 px)
+    if not given and mode == RIM_FLAT:
+        wider = fine_box(fine, sigma)
+        if wider > box_px:
+            box_px = wider
+            fine, out, sigma, mode, setup = fine_and_outer(box_px, setup)
+    return Refined(out, sigma, fine[:, 2].copy(), box_px)
 
 
-def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf):
+def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf, setup=None):
     """Move each refined radius from the steepest edge to the disk's outer silhouette (px).
 
     :func:`imaging._rim_kernel.measure_rims` fits the rim per disk with the
@@ -156,11 +204,16 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf):
     docstring, step 3b); each ray stops where a neighbour's light begins
     (:func:`_neighbour_lists`); disks without enough clean rays take the median
     offset of the others (the rims are machined alike on all cylinders).
-    Returns the corrected kernel output and σ (px; None when not measured).
+    ``setup``: the image's rim setup measured by an earlier call on the same
+    disks (the last item returned): the family, σ and the profile windows are
+    then not measured again (they are the image's optics and the disks'
+    make, not the steepest edges'). Returns the corrected kernel output, σ
+    (px), the rim family (RIM_FLAT or RIM_RAMP; both None when not measured)
+    and the setup (None when not measured).
     """
     ok = res[:, 8] == OK
     if not ok.any():
-        return res, None
+        return res, None, None, None
     w_max = max(config.RIM_MAX_WIDTH_MIN_PX, config.RIM_MAX_WIDTH_R * float(np.median(radius)))
     sg_max = config.RIM_SIGMA_RANGE_PX[1]
     if px_per_mm is not None:  # a scan: the chamfer and the optics' blur are bounded in mm
@@ -169,7 +222,8 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf):
     sg_range = (config.RIM_SIGMA_RANGE_PX[0], float(sg_max))
 
     def run(sel, sg_lo, sg_hi, mode, inside, nb=None, sector=(0.0, 2.0 * np.pi),
-            n_rays=config.RIM_RAYS, w_fix=None):
+            n_rays=config.RIM_RAYS, w_fix=None, fall=None):
+        fall = fall_px if fall is None else fall
         sel_idx = np.arange(len(res))[sel]
         w_fix = np.full(len(sel_idx), np.nan) if w_fix is None else w_fix
         ptr, nbi, reach = _neighbour_lists(res, ok, sel_idx, nb, w_max + config.RIM_TAIL_PX)
@@ -188,7 +242,7 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf):
             config.RIM_TAIL_PX,
             config.RIM_TAIL_FRACTION,
             config.OUTSIDE_DARK_FRACTION,
-            fall_px,
+            fall,
             config.RIM_MIN_RAYS,
             ptr,
             nbi,
@@ -213,51 +267,16 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf):
     #    (:func:`_rim_family_and_blur`); the profile starts RIM_INSIDE_PX inside
     #    the steepest edge, or RIM_INSIDE_SIGMAS σ when the blur measured is
     #    wider (the face level must be seen inside the blurred steps: σ = 3 px
-    #    needs 9 px), and then the blur is measured again
+    #    needs 9 px), and then the blur is measured again; 2. where the
+    #    neighbours' light begins (both :func:`_rim_setup`)
     idx = np.flatnonzero(ok)
     sample = idx[:: max(1, len(idx) // config.RIM_BLUR_SAMPLE)]
-    inside = config.RIM_INSIDE_PX
-    # a ray counts when the disk's own edge has fallen to the dark level within
-    # fall_px of its steepest point: RIM_FALL_PX, doubled until the sample has
-    # profiles (a wide blur keeps the disk's own edge bright farther out)
-    fall_px = config.RIM_FALL_PX  # read by run()
-    choice = _rim_family_and_blur(lambda *a: run(sample, *a, inside), sg_range)
-    while choice is None and 2.0 * fall_px <= config.RIM_FALL_MAX_SIGMAS * sg_range[1]:
-        fall_px *= 2.0
-        choice = _rim_family_and_blur(lambda *a: run(sample, *a, inside), sg_range)
-    if choice is None:
-        return res, None
-    mode, sigma, clear = choice
-    for _ in range(config.RIM_INSIDE_ROUNDS - 1):
-        wider = config.RIM_INSIDE_SIGMAS * sigma
-        if wider <= inside:
-            break
-        again = _rim_family_and_blur(lambda *a, i=wider: run(sample, *a, i), sg_range)
-        if again is None:
-            break  # too few clean profiles that long: keep the narrower window's measure
-        inside, (mode, sigma, clear) = wider, again
-    # 2. the neighbours' light: each ray is used only up to where a
-    #    neighbour's silhouette (its steepest edge + the sample's median
-    #    offset) plus RIM_NEIGHBOUR_SIGMAS σ of blur begins, and σ (the
-    #    family too, unless the uncut choice was clear) is measured again on
-    #    profiles so cut
-    nb = None
-    first = run(sample, sigma, sigma, mode, inside)
-    good = first[:, 4] == 0
-    if good.any():
-        delta = max(0.0, float(np.median(first[good, 0] + first[good, 1])))
-        reach = res[:, 2] + delta + config.RIM_NEIGHBOUR_SIGMAS * sigma
-        cut = run(sample, sigma, sigma, mode, inside, reach)
-        # cut profiles are used when most disks keep one (the blur is narrower
-        # than the gaps); else the rays run into the neighbours' light regardless
-        if (cut[:, 4] == 0).sum() >= config.RIM_CUT_KEEP * good.sum():
-            # the family is chosen again unless the uncut profiles chose it
-            # clearly (then σ alone: the grid of both families is most of the time)
-            again = _rim_family_and_blur(lambda *a: run(sample, *a, inside, reach), sg_range,
-                                         mode if clear else None)
-            if again is not None:
-                mode, sigma, clear = again
-                nb = res[:, 2] + delta + config.RIM_NEIGHBOUR_SIGMAS * sigma
+    if setup is None:
+        setup = _rim_setup(run, sample, res, sg_range)
+        if setup is None:
+            return res, None, None, None
+    mode, sigma, inside, fall_px, delta = setup
+    nb = None if delta is None else res[:, 2] + delta + config.RIM_NEIGHBOUR_SIGMAS * sigma
     # 3. every disk with that σ and that rim family
     rim = run_chunks(lambda sl: run(sl, sigma, sigma, mode, inside, nb), len(res))
     # 3b. the image's common centre error: a flatbed's lamp lights every rim
@@ -287,7 +306,64 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf):
     if shift is not None:  # after the radii: the mean radius does not move with the centre
         res[ok, 0] += shift[0]
         res[ok, 1] += shift[1]
-    return res, sigma
+    return res, sigma, mode, setup
+
+
+def _rim_setup(run, sample, res, sg_range):
+    """The image's rim family, blur σ and profile windows, measured on ``sample`` disks.
+
+    Steps 1 and 2 of :func:`_outer_edge` (see there); ``run(sel, σ_lo, σ_hi,
+    mode, inside, reach, fall=...)`` runs :func:`imaging._rim_kernel.measure_rims`
+    on the disks ``sel``. Returns (family, σ px, inside px, fall px, δ px or
+    None): δ, the sample's median silhouette offset, when the rays are cut at
+    the neighbours' reach (their steepest edge + δ + RIM_NEIGHBOUR_SIGMAS σ),
+    else None; None when too few disks have a profile.
+    """
+    inside = config.RIM_INSIDE_PX
+    # a ray counts when the disk's own edge has fallen to the dark level within
+    # fall px of its steepest point: RIM_FALL_PX, doubled until the sample has
+    # profiles (a wide blur keeps the disk's own edge bright farther out)
+    fall = config.RIM_FALL_PX
+    choice = _rim_family_and_blur(lambda *a: run(sample, *a, inside, fall=fall), sg_range)
+    while choice is None and 2.0 * fall <= config.RIM_FALL_MAX_SIGMAS * sg_range[1]:
+        fall *= 2.0
+        choice = _rim_family_and_blur(lambda *a, f=fall: run(sample, *a, inside, fall=f), sg_range)
+    if choice is None:
+        return None
+    mode, sigma, clear = choice
+    for _ in range(config.RIM_INSIDE_ROUNDS - 1):
+        wider = config.RIM_INSIDE_SIGMAS * sigma
+        if wider <= inside:
+            break
+        again = _rim_family_and_blur(lambda *a, i=wider: run(sample, *a, i, fall=fall),
+                                     sg_range)
+        if again is None:
+            break  # too few clean profiles that long: keep the narrower window's measure
+        inside, (mode, sigma, clear) = wider, again
+    # 2. the neighbours' light: each ray is used only up to where a
+    #    neighbour's silhouette (its steepest edge + the sample's median
+    #    offset) plus RIM_NEIGHBOUR_SIGMAS σ of blur begins, and σ (the
+    #    family too, unless the uncut choice was clear) is measured again on
+    #    profiles so cut
+    cut_delta = None
+    first = run(sample, sigma, sigma, mode, inside, fall=fall)
+    good = first[:, 4] == 0
+    if good.any():
+        delta = max(0.0, float(np.median(first[good, 0] + first[good, 1])))
+        reach = res[:, 2] + delta + config.RIM_NEIGHBOUR_SIGMAS * sigma
+        cut = run(sample, sigma, sigma, mode, inside, reach, fall=fall)
+        # cut profiles are used when most disks keep one (the blur is narrower
+        # than the gaps); else the rays run into the neighbours' light regardless
+        if (cut[:, 4] == 0).sum() >= config.RIM_CUT_KEEP * good.sum():
+            # the family is chosen again unless the uncut profiles chose it
+            # clearly (then σ alone: the grid of both families is most of the time)
+            again = _rim_family_and_blur(
+                lambda *a: run(sample, *a, inside, reach, fall=fall), sg_range,
+                mode if clear else None)
+            if again is not None:
+                mode, sigma, clear = again
+                cut_delta = delta
+    return mode, sigma, inside, fall, cut_delta
 
 
 def _common_centre_shift(fit_sector):
