@@ -24,6 +24,34 @@ FIT_FAILED = 3
 
 
 @njit(cache=True)
+def _steepest(csum, lo_q, hi_q, hb):
+    """Sample in [lo_q, hi_q] of the steepest drop of a profile (its cumulative sum
+    ``csum``) by differences of boxes of ``hb`` samples: (q, difference), q = -1 if none."""
+    best = 0.0
+    qb = -1
+    for q in range(lo_q, hi_q + 1):
+        d = (csum[q + 1 + hb] - csum[q + 1]) - (csum[q] - csum[q - hb])
+        if d < best:
+            best = d
+            qb = q
+    return qb, best
+
+
+@njit(cache=True)
+def _window_clipped(img, xc, yc, c, sn, s_lo, step, lo, hi, m, clip):
+    """Whether a pixel read by the ray's samples lo..hi-1 (of m; the ray from (xc, yc)
+    along (c, sn), sample q at s_lo + q step, bilinear) is at ``clip`` or above."""
+    for q in range(max(lo, 0), min(hi, m)):
+        s = s_lo + q * step
+        j = int(np.floor(xc + s * c))
+        i = int(np.floor(yc + s * sn))
+        if (img[i, j] >= clip or img[i, j + 1] >= clip or img[i + 1, j] >= clip
+                or img[i + 1, j + 1] >= clip):
+            return True
+    return False
+
+
+@njit(cache=True)
 def _ray_noise(px, py, keep, a, b, r, n_rays):
     """The part of the edge points' scatter about the circle (a, b, r) that is noise (px).
 
@@ -159,6 +187,7 @@ def refine_circles(
     n_rounds,
     n_gn,
     min_rays,
+    clip_hi,
 ):
     """Refine circles (x0, y0, r0) in ``img``; return an (N, 10) float64 array per disk.
 
@@ -176,6 +205,8 @@ def refine_circles(
     mad_cut, mad_floor : MAD rejection of edge points.
     n_rounds, n_gn : fit rounds and Gauss–Newton steps per round.
     min_rays : minimum number of kept rays.
+    clip_hi : level of ``img`` at which it saturates (grey levels; inf: never).
+        A derivative box that touches a pixel at it is shortened.
 
     Returns
     -------
@@ -186,6 +217,7 @@ def refine_circles(
     """
     n = x0.shape[0]
     h, w = img.shape
+    clipped = clip_hi < np.inf
     out = np.zeros((n, 10))
     inside_px = 3.0  # inside level measured 1.5-3 px inside the edge
     cos_t = np.empty(n_rays)
@@ -227,20 +259,25 @@ def refine_circles(
             csum[0] = 0.0
             for q in range(m):
                 csum[q + 1] = csum[q] + prof[q]
-            # derivative: (mean of next half_box samples - mean of previous), per px
-            best = 0.0
-            qb = -1
-            lo_q = max(i_lo, half_box + 1)
-            hi_q = min(i_hi, m - half_box - 2)
-            for q in range(lo_q, hi_q + 1):
-                d = (csum[q + 1 + half_box] - csum[q + 1]) - (csum[q] - csum[q - half_box])
-                if d < best:
-                    best = d
-                    qb = q
+            # derivative: (mean of next hb samples - mean of previous), per px;
+            # hb shortened until the boxes at the peak touch no clipped sample
+            # (beyond a clip the light is unknown: a box reaching into a
+            # saturated bevel reads its drop short on the inner side and moves
+            # the peak outwards, by as much as the bevel's level exceeds the clip)
+            hb = half_box
+            while True:
+                lo_q = max(i_lo, hb + 1)
+                hi_q = min(i_hi, m - hb - 2)
+                qb, best = _steepest(csum, lo_q, hi_q, hb)
+                if hb == 1 or qb < 0 or not (clipped and _window_clipped(
+                        img, x0[k], y0[k], c, sn, s_lo, step, qb - hb - 1, qb + hb + 2, m,
+                        clip_hi)):
+                    break
+                hb -= 1
             if qb < 0 or qb <= lo_q or qb >= hi_q:
                 continue
-            dm = (csum[qb + half_box] - csum[qb]) - (csum[qb - 1] - csum[qb - 1 - half_box])
-            dp = (csum[qb + 2 + half_box] - csum[qb + 2]) - (csum[qb + 1] - csum[qb + 1 - half_box])
+            dm = (csum[qb + hb] - csum[qb]) - (csum[qb - 1] - csum[qb - 1 - hb])
+            dp = (csum[qb + 2 + hb] - csum[qb + 2]) - (csum[qb + 1] - csum[qb + 1 - hb])
             den = dm - 2.0 * best + dp
             off = 0.0
             if den > 0.0:

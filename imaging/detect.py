@@ -41,7 +41,8 @@ Pipeline
    rays over ±0.2 r around the Hough circle. Fine pass: 128 rays over
    ±2.5 px around the coarse circle, 0.25 px steps, the steepest drop of each
    ray located to a sub-sample by a parabola (derivative boxes 1 px, up to
-   2 px on a noisy scan: :func:`imaging.refine.fine_box`), rays whose outside does not
+   2 px on a noisy scan: :func:`imaging.refine.fine_box`; shorter where they
+   would read a saturated pixel), rays whose outside does not
    reach the dark background and stay there rejected (a touching neighbour,
    dust, the border), then a geometric least-squares circle fit
    (Gauss-Newton) with MAD outlier rejection, three rounds.

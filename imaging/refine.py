@@ -46,6 +46,8 @@ class OutlineImage(NamedTuple):
     full: float
     #: level of ``image`` at which it saturates (:func:`saturation_level`; inf: never)
     saturation: float
+    #: ... and of the scan as read (grey levels; the same when gamma = 1)
+    raw_saturation: float
 
 
 class Refined(NamedTuple):
@@ -66,7 +68,8 @@ def outline_image(img: np.ndarray, gamma: float = 1.0) -> OutlineImage:
     """The linearized image, its tone curve and its saturation level (see :class:`OutlineImage`)."""
     full = tone_full_scale(img)
     lin = linearize(img, gamma, full)
-    return OutlineImage(lin, gamma, full, saturation_level(lin))
+    raw = saturation_level(img)
+    return OutlineImage(lin, gamma, full, raw if gamma == 1.0 else saturation_level(lin), raw)
 
 
 def saturation_level(img: np.ndarray) -> float:
@@ -88,12 +91,16 @@ def saturation_level(img: np.ndarray) -> float:
     return float(hi) if piled else np.inf
 
 
-def _refine(img, sign, circles, band, n_rays, step=config.RAY_STEP_PX, box=config.PROFILE_BOX_PX):
-    """Run the refinement kernel over all circles, split across threads (the kernel is nogil)."""
+def _refine(img, sign, circles, band, n_rays, step=config.RAY_STEP_PX, box=config.PROFILE_BOX_PX,
+            clip=np.inf):
+    """Run the refinement kernel over all circles, split across threads (the kernel is nogil).
+
+    ``clip``: the level of ``img`` at which it saturates (inf: never).
+    """
     c = np.ascontiguousarray(circles, dtype=np.float64)
     band = np.ascontiguousarray(band, dtype=np.float64)
-    return run_chunks(lambda sl: _refine_chunk(img, sign, c[sl], band[sl], n_rays, step, box),
-                      len(c))
+    return run_chunks(
+        lambda sl: _refine_chunk(img, sign, c[sl], band[sl], n_rays, step, box, clip), len(c))
 
 
 def fine_box(fine: np.ndarray, sigma: float) -> float:
@@ -120,7 +127,7 @@ def fine_box(fine: np.ndarray, sigma: float) -> float:
     return config.PROFILE_BOX_PX * grow
 
 
-def _refine_chunk(img, sign, c, band, n_rays, step, box):
+def _refine_chunk(img, sign, c, band, n_rays, step, box, clip):
     return refine_circles(
         img,
         float(sign),
@@ -139,6 +146,7 @@ def _refine_chunk(img, sign, c, band, n_rays, step, box):
         config.FIT_ITERATIONS,
         config.GAUSS_NEWTON_STEPS,
         int(np.ceil(config.MIN_RAYS_FRACTION * n_rays)),
+        float(clip),
     )
 
 
@@ -169,7 +177,8 @@ def refine_two_pass(img, sign, circles, radius, px_per_mm=None, outline=None, bo
     outline = outline_image(img) if outline is None else outline
 
     def fine_and_outer(box, setup=None):
-        fine = _refine(img, sign, start, band, config.N_RAYS, box=box)
+        fine = _refine(img, sign, start, band, config.N_RAYS, box=box,
+                       clip=outline.raw_saturation)
         if outline.gamma == 1.0:
             return (fine, *_outer_edge(img, sign, fine, radius, px_per_mm, outline.saturation,
                                        setup))

@@ -1,4 +1,4 @@
-"""The fine pass's derivative boxes follow the image's noise (imaging.refine.fine_box)."""
+"""The fine pass's edges: boxes that follow the noise (imaging.refine.fine_box) and the clip."""
 
 from __future__ import annotations
 
@@ -9,6 +9,8 @@ from imaging import config
 from imaging._refine_kernel import _ray_noise
 from imaging.dense_packing import dense_packing
 from imaging.detect import detect_disks
+from imaging.refine import OutlineImage, refine_two_pass
+from imaging.scanfile import tone_full_scale
 from imaging.synthetic import ScanStyle, render_scan
 from imaging.truth_match import score_detection
 
@@ -73,3 +75,38 @@ def test_boxes_stay_short_on_a_clean_scan_and_on_a_ramp(style):
     img, _ = _noisy_scan(8.0 if style else config.SYNTH_READ_NOISE, **style)
     det = detect_disks(img, 600.0, 4.0)
     assert det.attrs["params"]["edge_box_px"] == config.PROFILE_BOX_PX
+
+
+def _fine_centres(img, truth, clip):
+    """Centre errors (px) of refine_two_pass started 0.3 px off the true circles."""
+    t = truth.loc[~truth["cut"].astype(bool), ["x_px", "y_px", "r_px"]].to_numpy()
+    h, w = img.shape
+    t = t[(t[:, 0] > t[:, 2] + 15) & (t[:, 0] < w - t[:, 2] - 15)
+          & (t[:, 1] > t[:, 2] + 15) & (t[:, 1] < h - t[:, 2] - 15)]
+    start = t + np.random.default_rng(0).normal(0.0, 0.3, t.shape)
+    outline = OutlineImage(img, 1.0, tone_full_scale(img), clip, clip)
+    res = refine_two_pass(img, 1.0, start, float(np.median(t[:, 2])), 600 / 25.4, outline).res
+    return res, res[:, :2] - t[:, :2]
+
+
+def test_derivative_boxes_do_not_read_a_saturated_bevel():
+    """Bright bevels that saturate on the lamp's side (8 % of the pixels at 255).
+
+    A box reaching into the clipped samples reads the drop short on its inner
+    side and moves the edge outwards there; shortened until it touches none,
+    the centres' RMSE falls by a fifth or more (the looks benchmark's 0.1 mm
+    bevel: 0.062 -> 0.043 px). An image that never reaches the clip level is
+    refined exactly as without one.
+    """
+    pk = dense_packing(44.0, 44.0, 4.0, 0.82, seed=31)
+    img, truth = render_scan(pk, (1000, 1000), dpi=600, origin_mm=(2.0, 2.0), seed=17,
+                             style=ScanStyle(rim_profile="bright", rim_width_mm=(0.1, 0.1)))
+    assert np.mean(img == 255) > 0.02
+    _, e_clip = _fine_centres(img, truth, 255.0)
+    _, e_free = _fine_centres(img, truth, np.inf)
+    rmse = [float(np.sqrt(np.mean(np.sum(e ** 2, axis=1)))) for e in (e_clip, e_free)]
+    assert rmse[0] <= 0.8 * rmse[1], rmse
+    dim = (img // 2).astype(np.uint8)  # nothing at 255 now
+    res_a, _ = _fine_centres(dim, truth, 255.0)
+    res_b, _ = _fine_centres(dim, truth, np.inf)
+    np.testing.assert_array_equal(res_a, res_b)
