@@ -292,6 +292,7 @@ def measure_rims(
     w_max,
     tail_px,
     tail_frac,
+    tail_noise,
     dark_frac,
     fall_px,
     min_rays,
@@ -318,7 +319,11 @@ def measure_rims(
     Rays (``n_rays``, from the refined centre) are sampled on
     u ∈ [−inside_px, w_max + tail_px] around the refined (steepest-edge)
     radius ``r_in``. A ray counts when its last ``tail_px / 2`` px are at the
-    background (the 25 % quantile of those tails + ``tail_frac`` x contrast)
+    background: the 25 % quantile of those tails + ``tail_frac`` x contrast,
+    or + ``tail_noise`` (levels: the image's, :func:`imaging.refine._outer_edge`)
+    when that is more (a noisy scan's clean tails spread by more than 1.5 % of
+    the contrast, and a cut inside that spread keeps the rays whose tails the
+    noise lowered, which reads the step farther out)
     and its profile falls below bg + ``dark_frac`` x contrast within
     ``fall_px`` of the edge and does not rise to that level again (no touching
     neighbour). Each ray ends where it enters a neighbour's reach circle
@@ -349,14 +354,16 @@ def measure_rims(
 
     Returns
     -------
-    ndarray (N, 8): ui, edge − ui (px), σ (px), rays used, status (0 fitted,
+    ndarray (N, 9): ui, edge − ui (px), σ (px), rays used, status (0 fitted,
     1 not), segment mean level above background / drop, the fit's mean
     squared residual (levels², 0 when no profile was fitted), outer step
-    (L2 − B) / drop.
+    (L2 − B) / drop, the tails' spread (levels: (q25 − q10) / 0.607 of the
+    rays' tail means, an sd from their lower half, which a neighbour's light
+    does not reach; 0 when not measured).
     """
     n = xc.shape[0]
     h, wd = img.shape
-    out = np.zeros((n, 8))
+    out = np.zeros((n, 9))
     m = int(np.ceil((inside_px + w_max + tail_px) / step)) + 1
     u = np.empty(m)
     for q in range(m):
@@ -444,6 +451,10 @@ def measure_rims(
         contrast = face[k] - bg
         if contrast <= 0.0:
             continue
+        # the tails' spread, from their lower half (a neighbour's light raises
+        # tails, never lowers them): q25 - q10 is 0.607 sd of a normal
+        out[k, 8] = (bg - _quantile(tmp, n_v, 0.10)) / 0.6071
+        tail_max = bg + max(tail_frac * contrast, tail_noise)
         dark = bg + dark_frac * contrast
         n_u = 0
         for q in range(m):
@@ -455,7 +466,7 @@ def measure_rims(
         for j in range(n_rays):
             if not use[j]:
                 continue
-            if tail[j] > bg + tail_frac * contrast:
+            if tail[j] > tail_max:
                 continue
             # the disk's own edge falls to the dark level within fall_px; a
             # profile that stays bright longer or rises to it again runs into a

@@ -149,6 +149,14 @@ RIM_MAX_WIDTH_MIN_PX = 3.0  # ... but at least this (low dpi)
 RIM_MAX_WIDTH_MM = 0.33  # 0.3 mm + 10 %; below 0.17 r for 4 mm disks
 RIM_TAIL_PX = 4.0  # profile continues this far beyond the widest ring (ours, ~3 σ)
 RIM_TAIL_FRACTION = 0.015  # a ray's tail must be within this x contrast of the background (ours)
+# ... or within this many sd of the image's tail noise, when that is wider:
+# the median over the sample disks of their tails' spread (each an sd from the
+# 10-25 % quantiles, where a neighbour's light does not reach). A one-sided cut
+# at 2 sd keeps 98 % of clean tails and lowers their mean by only 0.06 sd; at
+# 1.5 % of the contrast, read noise 12 kept 9 of 14 rays per disk and read the
+# radii +0.15 px large (measured). One disk's own spread, from ~14 rays, is too
+# noisy a cut: at blur 2 px it let neighbours' light in, radii -0.25 px (ours)
+RIM_TAIL_NOISE_SIGMAS = 2.0
 # a neighbour's light reaches this many blur σ beyond its silhouette (Gaussian
 # tail 0.13 % at 3σ); rays of a rim profile stop there (ours)
 RIM_NEIGHBOUR_SIGMAS = 3.0

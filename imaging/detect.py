@@ -833,7 +833,9 @@ def _material_candidates(shape, small, sign, accepted, sizes, face, gap):
     radius from the deeper ones (:func:`_deepest_points`), are candidate
     centres, with the radius of a disk that deep (px of the full image, within
     the sizes). Done with the median background and, when lower, with ``gap``;
-    the second's candidates add to the first's.
+    the second's candidates add to the first's, also for the same disk (a deepest
+    point can lie 8-10 px off a missed disk at one level and on it at the other;
+    both are refined, the hard-disk merge keeps the better score).
     """
     # a disk ≥ MATERIAL_FIT_R r deep needs no more than ~12 px of radius: halve
     # the Hough-scale image once more (its pixel averaging also smooths the noise)
@@ -874,7 +876,7 @@ def _material_candidates(shape, small, sign, accepted, sizes, face, gap):
     for more in found[1:]:  # the gap level's candidates that the median's do not repeat
         if len(cand):
             d, _ = cKDTree(cand[:, :2]).query(more[:, :2])
-            more = more[d > config.DUPLICATE_DIST_R * sizes.r_lo]
+            more = more[d > 0]
         cand = np.concatenate([cand, more])
     return cand
 

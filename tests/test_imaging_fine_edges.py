@@ -110,3 +110,34 @@ def test_derivative_boxes_do_not_read_a_saturated_bevel():
     res_a, _ = _fine_centres(dim, truth, 255.0)
     res_b, _ = _fine_centres(dim, truth, np.inf)
     np.testing.assert_array_equal(res_a, res_b)
+
+
+def _radius_bias(img, truth):
+    """Mean radius error (px) of refine_two_pass started 0.3 px off the true circles."""
+    t = truth.loc[~truth["cut"].astype(bool), ["x_px", "y_px", "r_px"]].to_numpy()
+    h, w = img.shape
+    t = t[(t[:, 0] > t[:, 2] + 15) & (t[:, 0] < w - t[:, 2] - 15)
+          & (t[:, 1] > t[:, 2] + 15) & (t[:, 1] < h - t[:, 2] - 15)]
+    start = t + np.random.default_rng(0).normal(0.0, 0.3, t.shape)
+    res = refine_two_pass(img, 1.0, start, float(np.median(t[:, 2])), 600 / 25.4).res
+    return float(np.mean(res[:, 2] - t[:, 2]))
+
+
+def test_rim_tails_are_judged_against_the_scans_noise(monkeypatch):
+    """Read noise 12: a ray's tail must lie within 2 sd of the scan's tail noise of the
+    background, not within 1.5 % of the contrast (2.7 grey levels).
+
+    The narrow cut kept the rays whose tails the noise had lowered (9 of 14 per
+    disk) and read the radii large: over six seeds of the looks benchmark
+    +0.15 px (ρ +0.005), over six scenes like this one +0.05 to +0.34 px, and
+    judged against the noise -0.06 to +0.10 px, every scene 0.07 px or more
+    below the narrow cut.
+    """
+    pk = dense_packing(66.0, 66.0, 4.0, 0.82, seed=8)
+    img, truth = render_scan(pk, (1500, 1500), dpi=600, origin_mm=(2.0, 2.0), seed=9,
+                             style=ScanStyle(read_noise=12.0))
+    bias = _radius_bias(img, truth)
+    monkeypatch.setattr(config, "RIM_TAIL_NOISE_SIGMAS", 0.0)  # the contrast's cut alone
+    bias_narrow = _radius_bias(img, truth)
+    assert abs(bias) < 0.06, bias
+    assert bias_narrow > bias + 0.07, (bias_narrow, bias)
