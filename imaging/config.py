@@ -197,6 +197,13 @@ RIM_SIGMA_GRID = 13  # σ values of the family choice, geometric over RIM_SIGMA_
 # background's slope in the tail (measured: up to 0.023 on scans without a
 # chamfer; synthetic chamfers give ≥ 0.08 in 99 % of disks)
 RIM_MIN_STEP_FRACTION = 0.04
+# A disk whose rim fit finds no segment (its silhouette at the face edge) in a
+# scan where the disks' median segment level is above this x RIM_MIN_STEP_FRACTION
+# of the drop, and most disks have one, lost the segment in its fit: it takes the
+# scan's median offset (blur 2 px, 0.1-0.2 mm rings: 4 of the 8 worst disks of a
+# scan found none and read 2.4-2.9 px short; radii -0.123 -> -0.087 px over six
+# seeds of the looks benchmark; ours)
+RIM_SEGMENT_CLEAR = 3.0
 # The image's rim family is a ramp from the face level (an edge that darkens
 # gradually) rather than a flat segment (a ring, a bevel, none) when the ramp's
 # least total residual over the σ grid, summed over the sample disks, is below

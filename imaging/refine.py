@@ -316,6 +316,13 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf, setup
                            w_fix)
         )
     fitted = ok & (rim[:, 4] == 0)
+    # a disk whose fit finds no segment where most of the image's disks have a
+    # clear one is a fit that lost it (few rays, a blur as wide as the ring),
+    # not a disk machined without a chamfer: it takes the others' median offset
+    lost = fitted & (rim[:, 1] == 0.0)
+    clear = config.RIM_SEGMENT_CLEAR * config.RIM_MIN_STEP_FRACTION
+    if 2 * lost.sum() < fitted.sum() and np.median(rim[fitted, 5]) > clear:
+        fitted &= ~lost
     offset = rim[:, 0] + rim[:, 1]
     # a blurred circle's level crossings lie σ²/2r inside its edge (the 1-D
     # step model ignores the curvature): 0.015 px at σ = 1.2, 0.1 px at σ = 3

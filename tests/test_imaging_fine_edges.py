@@ -77,8 +77,9 @@ def test_boxes_stay_short_on_a_clean_scan_and_on_a_ramp(style):
     assert det.attrs["params"]["edge_box_px"] == config.PROFILE_BOX_PX
 
 
-def _fine_centres(img, truth, clip):
-    """Centre errors (px) of refine_two_pass started 0.3 px off the true circles."""
+def _refine_truth(img, truth, clip=np.inf):
+    """refine_two_pass started 0.3 px off the true circles clear of the border:
+    (its kernel output (N, 10), those true circles (N, 3)); ``clip``: the saturation."""
     t = truth.loc[~truth["cut"].astype(bool), ["x_px", "y_px", "r_px"]].to_numpy()
     h, w = img.shape
     t = t[(t[:, 0] > t[:, 2] + 15) & (t[:, 0] < w - t[:, 2] - 15)
@@ -86,7 +87,7 @@ def _fine_centres(img, truth, clip):
     start = t + np.random.default_rng(0).normal(0.0, 0.3, t.shape)
     outline = OutlineImage(img, 1.0, tone_full_scale(img), clip, clip)
     res = refine_two_pass(img, 1.0, start, float(np.median(t[:, 2])), 600 / 25.4, outline).res
-    return res, res[:, :2] - t[:, :2]
+    return res, t
 
 
 def test_derivative_boxes_do_not_read_a_saturated_bevel():
@@ -102,24 +103,20 @@ def test_derivative_boxes_do_not_read_a_saturated_bevel():
     img, truth = render_scan(pk, (1000, 1000), dpi=600, origin_mm=(2.0, 2.0), seed=17,
                              style=ScanStyle(rim_profile="bright", rim_width_mm=(0.1, 0.1)))
     assert np.mean(img == 255) > 0.02
-    _, e_clip = _fine_centres(img, truth, 255.0)
-    _, e_free = _fine_centres(img, truth, np.inf)
-    rmse = [float(np.sqrt(np.mean(np.sum(e ** 2, axis=1)))) for e in (e_clip, e_free)]
+    rmse = []
+    for clip in (255.0, np.inf):
+        res, t = _refine_truth(img, truth, clip)
+        rmse.append(float(np.sqrt(np.mean(np.sum((res[:, :2] - t[:, :2]) ** 2, axis=1)))))
     assert rmse[0] <= 0.8 * rmse[1], rmse
     dim = (img // 2).astype(np.uint8)  # nothing at 255 now
-    res_a, _ = _fine_centres(dim, truth, 255.0)
-    res_b, _ = _fine_centres(dim, truth, np.inf)
+    res_a, _ = _refine_truth(dim, truth, 255.0)
+    res_b, _ = _refine_truth(dim, truth, np.inf)
     np.testing.assert_array_equal(res_a, res_b)
 
 
 def _radius_bias(img, truth):
-    """Mean radius error (px) of refine_two_pass started 0.3 px off the true circles."""
-    t = truth.loc[~truth["cut"].astype(bool), ["x_px", "y_px", "r_px"]].to_numpy()
-    h, w = img.shape
-    t = t[(t[:, 0] > t[:, 2] + 15) & (t[:, 0] < w - t[:, 2] - 15)
-          & (t[:, 1] > t[:, 2] + 15) & (t[:, 1] < h - t[:, 2] - 15)]
-    start = t + np.random.default_rng(0).normal(0.0, 0.3, t.shape)
-    res = refine_two_pass(img, 1.0, start, float(np.median(t[:, 2])), 600 / 25.4).res
+    """Mean radius error (px) of :func:`_refine_truth`."""
+    res, t = _refine_truth(img, truth)
     return float(np.mean(res[:, 2] - t[:, 2]))
 
 
@@ -141,3 +138,22 @@ def test_rim_tails_are_judged_against_the_scans_noise(monkeypatch):
     bias_narrow = _radius_bias(img, truth)
     assert abs(bias) < 0.06, bias
     assert bias_narrow > bias + 0.07, (bias_narrow, bias)
+
+
+
+def test_a_fit_that_loses_the_ring_takes_the_scans_offset(monkeypatch):
+    """Blur σ = 2 px on 0.1-0.2 mm rings: a few disks' rim fits find no segment and put
+    the silhouette at the face edge, a ring width (2.4-4.7 px) short.
+
+    In a scan whose disks have a clear ring they take the others' median offset
+    instead: no disk reads more than 2.5 px short (without the rule two did, the
+    worst by 3.3 px; radii -0.123 -> -0.087 px over six seeds of the looks).
+    """
+    pk = dense_packing(66.0, 66.0, 4.0, 0.82, seed=8)
+    img, truth = render_scan(pk, (1500, 1500), dpi=600, origin_mm=(2.0, 2.0), seed=9,
+                             style=ScanStyle(blur_mm=2.0 * 25.4 / 600))
+    res, t = _refine_truth(img, truth)
+    assert (res[:, 2] - t[:, 2]).min() > -2.5
+    monkeypatch.setattr(config, "RIM_SEGMENT_CLEAR", np.inf)  # every fit stands
+    res, t = _refine_truth(img, truth)
+    assert (res[:, 2] - t[:, 2]).min() < -3.0
