@@ -281,22 +281,23 @@ def _outer_edge(img, sign, res, radius, px_per_mm=None, saturation=np.inf, setup
     #    neighbours' light begins (both :func:`_rim_setup`)
     idx = np.flatnonzero(ok)
     sample = idx[:: max(1, len(idx) // config.RIM_BLUR_SAMPLE)]
-    tail_noise = 0.0  # read by run()
-    if setup is None:
+    tail_noise = 0.0  # read by run(); the setup is measured with the contrast's cut alone
+    measure = setup is None
+    if measure:
         setup = _rim_setup(run, sample, res, sg_range)
         if setup is None:
             return res, None, None, None
+        setup = (*setup, 0.0)  # the tail noise, measured just below
+    mode, sigma, inside, fall_px, delta, tail_noise = setup  # fall_px, tail_noise: run()'s
+    nb = None if delta is None else res[:, 2] + delta + config.RIM_NEIGHBOUR_SIGMAS * sigma
+    if measure:
         # 2b. the image's noise in the profiles' tails, so cut:
         #     RIM_TAIL_NOISE_SIGMAS x the sample's median spread of them
-        mode, sigma, inside, fall_px, delta = setup
-        nb = None if delta is None else res[:, 2] + delta + config.RIM_NEIGHBOUR_SIGMAS * sigma
         spread = run(sample, sigma, sigma, mode, inside, nb)[:, 8]
         spread = spread[spread > 0]
         if len(spread) >= config.RIM_MIN_DISKS:
             tail_noise = config.RIM_TAIL_NOISE_SIGMAS * float(np.median(spread))
-        setup = (*setup, tail_noise)
-    mode, sigma, inside, fall_px, delta, tail_noise = setup
-    nb = None if delta is None else res[:, 2] + delta + config.RIM_NEIGHBOUR_SIGMAS * sigma
+        setup = (*setup[:5], tail_noise)
     # 3. every disk with that σ and that rim family
     rim = run_chunks(lambda sl: run(sl, sigma, sigma, mode, inside, nb), len(res))
     # 3b. the image's common centre error: a flatbed's lamp lights every rim
