@@ -64,7 +64,8 @@ from scipy.spatial import cKDTree
 
 from compare.regions import default_scan_region, scan_packing_fraction
 from imaging.dense_packing import dense_packing
-from imaging.detect import _stretch_u8, detect_disks
+from imaging.detect import detect_disks
+from imaging.stretch import stretch_u8
 from imaging.synthetic import ScanStyle, render_scan
 from imaging.truth_match import score_detection
 
@@ -102,7 +103,7 @@ def hough_variant(img, r, method, min_dist_d):
     """Recall / RMSE / time of one cv2.HoughCircles variant on the whole image (baseline)."""
     scale = 24.0 / r
     sub = cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
-    sub = cv2.GaussianBlur(_stretch_u8(sub), (0, 0), 1.5)
+    sub = cv2.GaussianBlur(stretch_u8(sub), (0, 0), 1.5)
     r_h = r * scale
     t = time.perf_counter()
     if method == cv2.HOUGH_GRADIENT:

@@ -119,7 +119,7 @@ def score_candidates(
         Smallest accepted contrast (grey levels): ``MIN_CONTRAST_FRACTION`` x
         the image's 1st-99th percentile range.
     judge_contrast : bool, optional
-        False for the second pass (:func:`imaging.detect._material_candidates`):
+        False for the second pass (:func:`imaging.missed_disks.material_candidates`):
         a candidate found where the image shows disk material is accepted on
         its geometry (rays seen and fit residual, ``MIN_SCORE``) and the floor
         alone, so a dark or low-contrast disk is kept; its reported score

@@ -275,7 +275,7 @@ MAX_SHIFT_R = 0.35  # refined centre may move at most this x r from the first pa
 # Lower end below 0.5: a disk centred on the image border shows half its area,
 # and the dark chamfer ring takes ~15 % of that off the bright region (ours).
 FILL_IN_AREA = (0.35, 1.3)
-# Second pass (imaging.detect._material_candidates): disk material is what lies
+# Second pass (imaging.missed_disks.material_candidates): disk material is what lies
 # above the background by this fraction of the accepted disks' median contrast
 # (ours: a face 5x darker than its peers still counts; the gaps' low-frequency
 # variation is ~2 % of the contrast on the synthetic scans, measured)

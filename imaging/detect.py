@@ -29,7 +29,7 @@ Pipeline
 2. **Fill-in.** Bright regions of disk size that no accepted circle covers
    (Otsu threshold of the downscaled scan) are refined as disks too: the
    Hough pass missed 1 disk in ~3 000 in bench_detect.py without this step.
-   **Second pass** (:func:`_material_candidates`, after the clean-up's
+   **Second pass** (:func:`imaging.missed_disks.material_candidates`, after the clean-up's
    acceptance): where no accepted disk is but a disk fits in disk material
    (above the gaps' level by a fraction of the accepted disks' contrast), a
    candidate is refined and accepted on its geometry, so a dark, scratched
@@ -132,6 +132,7 @@ from imaging._pairs import drop_later_of_pairs
 from imaging._refine_kernel import OK
 from imaging.acceptance import expected_radius, population_reference, score_candidates
 from imaging.contact_outline import contact_outline
+from imaging.missed_disks import material_candidates, refine_candidates, uncovered_blobs
 from imaging.refine import outline_image, refine_two_pass
 from imaging.scanfile import (
     as_grey,
@@ -140,6 +141,7 @@ from imaging.scanfile import (
     read_scan,
 )
 from imaging.sizes import resolve_sizes
+from imaging.stretch import grey_range, stretch_u8
 from imaging.units import check_dpi
 from imaging.units import px_per_mm as px_per_mm_at
 
@@ -420,7 +422,7 @@ def estimate_diameter(image: np.ndarray, dpi: float = config.DEFAULT_DPI) -> flo
 
 def _distance_transform_radius(crop: np.ndarray) -> float | None:
     """Typical disk radius (px) from the distance transform of the thresholded crop."""
-    u8 = cv2.GaussianBlur(_stretch_u8(crop), (0, 0), 1.0)
+    u8 = cv2.GaussianBlur(stretch_u8(crop), (0, 0), 1.0)
     _, binary = cv2.threshold(u8, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
     if np.count_nonzero(binary) < binary.size / 2:  # disks are the majority phase
         binary = 255 - binary
@@ -441,26 +443,6 @@ def _distance_transform_radius(crop: np.ndarray) -> float | None:
 # ---------------------------------------------------------------------------
 # first pass
 # ---------------------------------------------------------------------------
-def _range(img: np.ndarray) -> float:
-    """Robust grey-level range of an image: its 1st-99th percentile spread (subsampled)."""
-    sample = img[:: max(1, img.shape[0] // 512), :: max(1, img.shape[1] // 512)]
-    lo, hi = np.percentile(sample, config.STRETCH_PERCENTILES)
-    return float(hi - lo)
-
-
-def _stretch_u8(tile: np.ndarray) -> np.ndarray:
-    """Map the tile's 1st-99th percentile to 0-255 (uint8; saturating)."""
-    sample = tile[:: max(1, tile.shape[0] // 256), :: max(1, tile.shape[1] // 256)]
-    lo, hi = np.percentile(sample, config.STRETCH_PERCENTILES)
-    if hi - lo < 1e-6:
-        return np.zeros(tile.shape, np.uint8)
-    scale = 255.0 / (hi - lo)
-    if tile.dtype == np.uint8:  # a lookup table is exact and fast
-        lut = np.clip(np.rint((np.arange(256) - lo) * scale), 0, 255).astype(np.uint8)
-        return cv2.LUT(tile, lut)
-    return cv2.convertScaleAbs(tile, alpha=scale, beta=-lo * scale)
-
-
 def _hough_tiled(img, r_lo, r_hi, tile):
     """First-pass circles over all tiles: (circles (N, 3) in full-resolution px, params, small).
 
@@ -491,7 +473,7 @@ def _hough_tiled(img, r_lo, r_hi, tile):
         for j0 in range(0, w, t):
             i1, j1 = min(h, i0 + t), min(w, j0 + t)
             a0, b0 = max(0, i0 - margin), max(0, j0 - margin)
-            sub = _stretch_u8(small[a0 : min(h, i1 + margin), b0 : min(w, j1 + margin)])
+            sub = stretch_u8(small[a0 : min(h, i1 + margin), b0 : min(w, j1 + margin)])
             sub = cv2.GaussianBlur(sub, (0, 0), config.HOUGH_BLUR_SIGMA_PX)
             c = cv2.HoughCircles(
                 sub,
@@ -607,7 +589,7 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     no accepted disk covers.
     """
     n0 = len(circles)
-    floor = config.MIN_CONTRAST_FRACTION * _range(img)
+    floor = config.MIN_CONTRAST_FRACTION * grey_range(img)
     r_exp = expected_radius(circles[:, 2], sizes)
     scale = _scan_scale(sizes)
     outline = outline_image(img, gamma)  # once per scan: the outline fits' image
@@ -624,11 +606,11 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     first = circles
     # disks the first pass missed: bright regions no accepted circle covers,
     # judged against the same population reference
-    extra = _uncovered_blobs(img.shape, small, sign, res[good, :3], sizes)
+    extra = uncovered_blobs(img.shape, small, sign, res[good, :3], sizes)
     holes = np.zeros((0, 3))
     if len(extra):
         r_exp2 = expected_radius(extra[:, 2], sizes)
-        (res2, _, steep2, _), extra = _refine_candidates(img, sign, extra, r_exp2, scale,
+        (res2, _, steep2, _), extra = refine_candidates(img, sign, extra, r_exp2, scale,
                                                          outline, offset, box)
         score2, good2 = score_candidates(res2, extra, r_exp2, sizes, ref, floor, r_steep=steep2)
         res = np.concatenate([res, res2])
@@ -643,13 +625,13 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
     # the fill-in missed), accepted on its geometry
     plausible = good & (res[:, 6] > res[:, 7])
     if plausible.any():
-        extra = _material_candidates(
+        extra = material_candidates(
             img.shape, small, sign, res[good, :3], sizes, float(np.median(res[plausible, 6])),
             float(np.median(res[plausible, 7])),
         )
         if len(extra):
             r_exp3 = expected_radius(extra[:, 2], sizes)
-            (res3, _, steep3, _), extra = _refine_candidates(img, sign, extra, r_exp3, scale,
+            (res3, _, steep3, _), extra = refine_candidates(img, sign, extra, r_exp3, scale,
                                                              outline, offset, box)
             score3, good3 = score_candidates(
                 res3, extra, r_exp3, sizes, ref, floor, judge_contrast=False, r_steep=steep3
@@ -713,188 +695,3 @@ def _refine_and_clean(img, small, sign, circles, sizes, keep_first_pass, gamma=1
         dist, j = cKDTree(df[["x_px", "y_px"]].to_numpy()).query(holes[:, :2])
         holes = holes[dist > df["r_px"].to_numpy()[j]]
     return df, n0 - len(df), measured, holes
-
-
-def _refine_candidates(img, sign, circles, radius, scale, outline, offset=None, box=None):
-    """Refine fill-in or second-pass candidates (N, 3): (a Refined, circles (N, 3)).
-
-    ``box``: the first pass's fine derivative boxes (px; None: measured on the
-    batch), so that the candidates' edges are found as the others' were.
-    ``offset``: the first pass's median silhouette offset beyond the steepest
-    edge (px; None: not measured). A batch of candidates too small to measure
-    the rims on (fewer than RIM_MIN_DISKS) takes it, as a disk without clean
-    rays does: left at the steepest edge, a missed disk of a 0.22 mm chamfer
-    ring (6.9 px at 800 dpi) came out 0.84 r and was rejected by the radius
-    window.
-
-    Their centres come from regions, not from circles, and can be many px off:
-    the coarse pass still finds the disk, but the fine pass, searching
-    ±FINE_BAND_PX about the coarse circle, then keeps too few rays and sees
-    its neighbours' light as the background (a disk in plain view scored 0.10
-    and was missed so). A candidate whose refined centre moved more than half
-    the fine band is refined once more from where it went; when that second
-    refinement stays there (within half the band), its start replaces the
-    candidate as the circle the acceptance's "moved from the first pass" test
-    measures from (the region's centre is no circle's).
-    """
-    def refine(c, r):
-        out = refine_two_pass(img, sign, c, r, scale, outline, box)
-        if out.sigma is None and offset is not None:
-            ok = out.res[:, 8] == OK
-            out.res[ok, 2] = out.steepest_r[ok] + offset
-        return out
-
-    first = refine(circles, radius)
-    res = first.res
-    moved = np.hypot(res[:, 0] - circles[:, 0], res[:, 1] - circles[:, 1])
-    again = np.flatnonzero((res[:, 8] == OK) & (moved > 0.5 * config.FINE_BAND_PX))
-    if not len(again):
-        return first, circles
-    start = np.column_stack([res[again, :2], circles[again, 2]])
-    res2, _, steep2, _ = refine(start, np.broadcast_to(radius, len(res))[again])
-    stays = (res2[:, 8] == OK) & (
-        np.hypot(res2[:, 0] - start[:, 0], res2[:, 1] - start[:, 1]) <= 0.5 * config.FINE_BAND_PX)
-    res, steep, circles = res.copy(), first.steepest_r.copy(), circles.copy()
-    res[again[stays]] = res2[stays]
-    steep[again[stays]] = steep2[stays]
-    circles[again[stays]] = start[stays]
-    return first._replace(res=res, steepest_r=steep), circles
-
-
-def _uncovered_blobs(shape, small, sign, accepted, sizes):
-    """Circles (N, 3) at disk-sized bright regions that no accepted circle covers.
-
-    On the Hough-scale image ``small`` (thresholded with Otsu), the accepted
-    circles (grown by 2 px) are erased; every remaining connected region of
-    ``FILL_IN_AREA`` x πr² (r from the smallest to the largest expected
-    radius) is a candidate at its centroid (moved out to the chord when the
-    region touches the border: a cut disk), with the radius of a disk of its
-    area: a disk the Hough pass missed (1 disk in ~3 000 in bench_detect.py
-    before this step).
-    """
-    u8 = _stretch_u8(small)
-    if sign < 0:
-        u8 = 255 - u8
-    _, fg = cv2.threshold(
-        cv2.GaussianBlur(u8, (0, 0), 1.0), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU
-    )
-    sy = shape[0] / small.shape[0]
-    sx = shape[1] / small.shape[1]
-    for x, y, r in accepted:
-        c = (round(((x + 0.5) / sx - 0.5) * 16), round(((y + 0.5) / sy - 0.5) * 16))
-        cv2.circle(fg, c, round((r / sx + 2.0) * 16), 0, -1, cv2.LINE_8, 4)
-    fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    n, _, stats, cent = cv2.connectedComponentsWithStats(fg, connectivity=8)
-    lo, hi = config.FILL_IN_AREA
-    a_lo, a_hi = lo * np.pi * (sizes.r_lo / sx) ** 2, hi * np.pi * (sizes.r_hi / sx) ** 2
-    keep = [k for k in range(1, n) if a_lo <= stats[k, cv2.CC_STAT_AREA] <= a_hi]
-    if not keep:
-        return np.zeros((0, 3))
-    c = cent[keep].copy()
-    r_full = np.clip(np.sqrt(stats[keep, cv2.CC_STAT_AREA] / np.pi) * sx, sizes.r_lo, sizes.r_hi)
-    # a region touching the border is the visible part of a cut disk: for a
-    # half disk the centroid lies 4r/3π inside the chord; start from the chord
-    h, w = fg.shape
-    for n_k, k in enumerate(keep):
-        x0, y0 = stats[k, cv2.CC_STAT_LEFT], stats[k, cv2.CC_STAT_TOP]
-        x1 = x0 + stats[k, cv2.CC_STAT_WIDTH]
-        y1 = y0 + stats[k, cv2.CC_STAT_HEIGHT]
-        shift = 4.0 * (r_full[n_k] / sx) / (3.0 * np.pi)
-        if x0 == 0:
-            c[n_k, 0] -= shift
-        elif x1 == w:
-            c[n_k, 0] += shift
-        if y0 == 0:
-            c[n_k, 1] -= shift
-        elif y1 == h:
-            c[n_k, 1] += shift
-    return np.column_stack([(c[:, 0] + 0.5) * sx - 0.5, (c[:, 1] + 0.5) * sy - 0.5, r_full])
-
-
-def _material_candidates(shape, small, sign, accepted, sizes, face, gap):
-    """Circles (N, 3) where no accepted disk is but a disk fits in disk material (second pass).
-
-    On the Hough-scale image ``small`` (halved again when the disks stay at
-    least ``MATERIAL_RADIUS_PX`` in radius), the accepted circles (grown by
-    2 px of the Hough image) are erased; the background is the median of what
-    remains (the gaps, and any missed disks, a minority), and also the accepted
-    disks' median level just outside their rims, ``gap``, when that is lower (in
-    a dense, blurred packing the gaps are thin and missed disks can fill most of
-    what remains: 29 of 144 unchamfered disks at blur 0.12 mm put that median
-    above the faces, and 4 disks stayed missed; with the gap level alone, blurred
-    gaps count as material and merge a missed disk with its neighbours' regions).
-    Disk material is what lies above it by
-    ``MATERIAL_LEVEL`` of the accepted disks' contrast (their median face
-    level ``face``, grey levels in units of ``sign * image``, minus the
-    background): a face several times darker than its peers still counts,
-    the gaps do not. Thin dark lines across a face (scratches) are closed,
-    and the deepest points of the distance transform at least
-    ``MATERIAL_FIT_R`` x the smallest expected radius deep, each at least that
-    radius from the deeper ones (:func:`_deepest_points`), are candidate
-    centres, with the radius of a disk that deep (px of the full image, within
-    the sizes). Done with the median background and, when lower, with ``gap``;
-    the second's candidates add to the first's, also for the same disk (a deepest
-    point can lie 8-10 px off a missed disk at one level and on it at the other;
-    both are refined, the hard-disk merge keeps the better score).
-    """
-    # a disk ≥ MATERIAL_FIT_R r deep needs no more than ~12 px of radius: halve
-    # the Hough-scale image once more (its pixel averaging also smooths the noise)
-    grow = 2.0  # px of the image searched, as in _uncovered_blobs
-    if sizes.r_lo * small.shape[1] / shape[1] >= 2 * config.MATERIAL_RADIUS_PX:
-        small = cv2.resize(small, (small.shape[1] // 2, small.shape[0] // 2),
-                           interpolation=cv2.INTER_AREA)
-        grow = 1.0  # the same margin: a missed disk touching accepted ones keeps its depth
-    u = sign * small.astype(np.float32)
-    free = np.full(small.shape, 255, np.uint8)
-    sy = shape[0] / small.shape[0]
-    sx = shape[1] / small.shape[1]
-    for x, y, r in accepted:
-        c = (round(((x + 0.5) / sx - 0.5) * 16), round(((y + 0.5) / sy - 0.5) * 16))
-        cv2.circle(free, c, round((r / sx + grow) * 16), 0, -1, cv2.LINE_8, 4)
-    if not free.any():
-        return np.zeros((0, 3))
-    median = float(np.median(u[free > 0][:: config.MATERIAL_BG_STRIDE]))
-    k = 2 * config.MATERIAL_CLOSE_PX + 1
-    close = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
-    found = []
-    for bg in dict.fromkeys((median, min(median, gap))):  # the median, then the gap level
-        fg = ((u > bg + config.MATERIAL_LEVEL * (face - bg)) & (free > 0)).astype(np.uint8) * 255
-        fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, close)
-        fg[:, [0, -1]] = 0  # the border is no disk material (a cut disk fits no whole disk)
-        fg[[0, -1], :] = 0
-        dt = cv2.distanceTransform(fg, cv2.DIST_L2, 5)
-        pos = _deepest_points(dt, dt >= config.MATERIAL_FIT_R * sizes.r_lo / sx, sizes.r_lo / sx)
-        if not len(pos):
-            continue
-        r_full = np.clip(dt[pos[:, 0].astype(int), pos[:, 1].astype(int)] * sx
-                         / config.MATERIAL_FIT_R, sizes.r_lo, sizes.r_hi)
-        found.append(np.column_stack([(pos[:, 1] + 0.5) * sx - 0.5,
-                                      (pos[:, 0] + 0.5) * sy - 0.5, r_full]))
-    if not found:
-        return np.zeros((0, 3))
-    cand = found[0]
-    for more in found[1:]:  # the gap level's candidates that the median's do not repeat
-        if len(cand):
-            d, _ = cKDTree(cand[:, :2]).query(more[:, :2])
-            more = more[d > 0]
-        cand = np.concatenate([cand, more])
-    return cand
-
-
-def _deepest_points(dt, deep, spacing):
-    """Points (N, 2) (row, column) of ``deep``, deepest first, ≥ ``spacing`` px from earlier ones.
-
-    ``dt``: the distance transform whose ``deep`` pixels are candidate centres.
-    One deep region may hold several missed disks that touch: three touching
-    disks the Hough pass missed made one region whose deepest point lay between
-    them and was no disk's centre; the next deepest points a radius away were.
-    """
-    yy, xx = np.nonzero(deep)
-    order = np.argsort(-dt[yy, xx], kind="stable")
-    open_ = np.full(dt.shape, 255, np.uint8)  # 0 within ``spacing`` of a point taken
-    out = []
-    for y, x in zip(yy[order], xx[order], strict=True):
-        if open_[y, x]:
-            out.append((y, x))
-            cv2.circle(open_, (int(x), int(y)), max(1, int(np.ceil(spacing)) - 1), 0, -1)
-    return np.array(out, dtype=float).reshape(-1, 2)

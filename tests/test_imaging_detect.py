@@ -27,7 +27,8 @@ from imaging._rim_kernel import (
     _rim_model,
 )
 from imaging.dense_packing import dense_packing
-from imaging.detect import _deepest_points, detect_disks, estimate_diameter, locate_file, read_scan
+from imaging.detect import detect_disks, estimate_diameter, locate_file, read_scan
+from imaging.missed_disks import deepest_points
 from imaging.refine import _common_centre_shift, saturation_level
 from imaging.scanfile import check_gamma, linearize, tone_full_scale
 from imaging.synthetic import ScanStyle, render_scan
@@ -302,13 +303,13 @@ def test_deepest_points_split_touching_disks():
     hub = np.array(centres, dtype=np.int32).reshape(-1, 1, 2)
     cv2.fillPoly(mask, [hub], 255)
     dt = cv2.distanceTransform(mask, cv2.DIST_L2, 5)
-    pts = _deepest_points(dt, dt >= 0.6 * r, r)  # (row, column)
+    pts = deepest_points(dt, dt >= 0.6 * r, r)  # (row, column)
     for x, y in centres:
         assert np.hypot(pts[:, 1] - x, pts[:, 0] - y).min() <= 0.2 * r, (x, y, pts)
     one = np.zeros((100, 100), np.uint8)
     cv2.circle(one, (50, 50), round(r), 255, -1)
     dt = cv2.distanceTransform(one, cv2.DIST_L2, 5)
-    pts = _deepest_points(dt, dt >= 0.6 * r, r)
+    pts = deepest_points(dt, dt >= 0.6 * r, r)
     assert len(pts) == 1 and np.hypot(pts[0, 0] - 50, pts[0, 1] - 50) <= 1.0, pts
 
 
