@@ -287,7 +287,6 @@ MATERIAL_FIT_R = 0.6
 MATERIAL_RADIUS_PX = 12.0  # the second pass runs where disks are ≥ this radius (px; ours: speed)
 MATERIAL_BG_STRIDE = 7  # every 7th uncovered pixel gives the background median (ours: speed)
 MATERIAL_CLOSE_PX = 1  # closing radius (Hough-scale px) bridging scratches across a face (ours)
-DUPLICATE_DIST_R = 0.5  # two refined circles closer than this x r are one disk (ours)
 # Two accepted circles whose centres lie closer than this x the smallest expected
 # radius overlap by more than 20 % of its diameter, which hard disks cannot: only
 # the better score stays (the second pass, accepted on geometry, put two circles

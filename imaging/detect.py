@@ -52,8 +52,9 @@ Pipeline
    own candidates: :mod:`imaging.acceptance`); circles with a low score, a
    radius outside 0.85-1.15 x the nearest size class (or the given range)
    or a centre that wandered off are removed (dust,
-   scratches, voids between disks); duplicates closer than 0.5 r are merged
-   (best score kept); disks whose rim comes within
+   scratches, voids between disks); accepted circles closer than 1.6 r
+   (duplicates, and overlaps hard disks cannot have) keep only the best
+   score; disks whose rim comes within
    :data:`imaging.config.EDGE_MARGIN_PX` of the image border are flagged
    ``edge`` (not dropped).
 
